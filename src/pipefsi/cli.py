@@ -73,7 +73,24 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
         s.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
+    for name in _PLUGINS:
+        _plugin(name).add_parser(sub)
     return p
+
+
+# Commands that live in their own modules.  Each module has
+# ``add_parser(subparsers)`` (adds its subcommand, with the helpers of this
+# module: ``_Parser`` is already the parser class) and ``run(args) -> int``.
+_PLUGINS = {
+    "sweep": "pipefsi.studies.cli",
+    "verify": "pipefsi.verify.cli",
+    "transient": "pipefsi.timedomain.cli",
+}
+
+
+def _plugin(command: str):
+    import importlib
+    return importlib.import_module(_PLUGINS[command])
 
 
 def _check_outputs(args) -> None:
@@ -232,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
-    handler = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf}[args.command]
+    handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf}
+    handler = handlers.get(args.command) or _plugin(args.command).run
     try:
         return handler(args)
     except PipefsiError as exc:

@@ -1,0 +1,1 @@
+"""Parameter studies (issue 6)."""

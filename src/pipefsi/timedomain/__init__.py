@@ -1,0 +1,1 @@
+"""Time-domain response (issue 8)."""

@@ -1,0 +1,1 @@
+"""Verification and validation catalogue (issue 5)."""
