@@ -9,7 +9,8 @@ Sources (each test names its own):
   sec. 5 (closed forms: accumulator on a column, rigid-pipe networks);
 * the closed-form oracles of tests/oracles/closed_forms.py (complete root
   finding at 30+ digits, no code shared with src/);
-* an independent calculation written here for the Delft pipe: the 4x4 axial
+* an independent calculation for the Delft pipe (pipefsi.verify.references,
+  shared with ``pipefsi verify``, no code shared with the solver): the 4x4 axial
   block of PHYSICS.md sec. 3.3 in the variables (uz, w, N, P), exponentiated
   with ``mpmath.expm`` at 30 digits, boundary determinants bracketed on a
   fine double-precision scan and polished with ``mpmath.findroot``; forced
@@ -35,7 +36,6 @@ import math
 import sys
 from pathlib import Path
 
-import mpmath as mp
 import numpy as np
 import pytest
 
@@ -51,6 +51,13 @@ from oracles.closed_forms import (  # noqa: E402
     fdll200_frequencies,
     liquid_column_frequencies,
     orifice_between_columns_frequencies,
+)
+# the independent 30-digit transfer matrix of the Delft pipe (PHYSICS.md
+# sec. 3.3), shared with ``pipefsi verify`` (pipefsi.verify.references)
+from oracles.closed_forms import (  # noqa: E402
+    DELFT_A as DELFT,
+    delft_problem_a_frequencies as _delft_roots,
+    delft_problem_a_response as _delft_forced,
 )
 
 RTOL_EXACT = 1e-8
@@ -442,9 +449,6 @@ def test_orifice_with_both_nodes_anchored(oil):
 # 6. Delft Hydraulics "Problem A": reservoir - pipe - valve, axial FSI
 # ---------------------------------------------------------------------------
 
-DELFT = dict(L=20.0, Ri=0.3985, e=0.008, E=210e9, nu=0.3, rho_t=7900.0, K=2.1e9, rho_f=1000.0)
-
-
 def _delft_section(wall):
     mat = pf.Material(DELFT["rho_t"], DELFT["E"], DELFT["nu"], name="Delft steel")
     return pf.Section(2 * DELFT["Ri"], mat, wall_thickness=DELFT["e"], wall=wall, name="Delft")
@@ -463,82 +467,6 @@ def _delft_model(valve, wall="thin", end_a="open"):
     return pf.Model(fluid, nodes, [pf.Pipe("P", "A", "B", _delft_section(wall))], name="Delft A")
 
 
-def _delft_coefficients(wall, lib):
-    """Axial-block coefficients of PHYSICS.md sec. 3.3, own arithmetic."""
-    cv = (lambda x: mp.mpf(float(x))) if lib == "mp" else float
-    pi = mp.pi if lib == "mp" else math.pi
-    Ri, e, E, nu, K = (cv(DELFT[k]) for k in ("Ri", "e", "E", "nu", "K"))
-    Ro = Ri + e
-    Af = pi * Ri ** 2
-    if wall == "thin":
-        At = 2 * pi * Ri * e
-        alpha = nu * Ri / (E * e)
-        inv_Ke = 1 / K + 2 * Ri / (E * e)
-    else:
-        At = pi * (Ro ** 2 - Ri ** 2)
-        alpha = 2 * nu * Af / (E * At)
-        inv_Ke = 1 / K + (2 / E) * ((Ro ** 2 + Ri ** 2) / (Ro ** 2 - Ri ** 2) + nu)
-    return dict(Af=Af, At=At, alpha=alpha, inv_Ke=inv_Ke, E=E,
-                rho_t=cv(DELFT["rho_t"]), rho_f=cv(DELFT["rho_f"]))
-
-
-def _axial_T(f, z, wall, lib):
-    """Field matrix of the axial block in the state y = (uz, w, N, P), with
-    w the absolute liquid displacement and N = Fz + Af P the wall force
-    (PHYSICS.md sec. 3.3, transcribed):
-        uz' = N/(E At) - alpha P,   w' = (alpha/Af) N - P/Ke,
-        N'  = Fz' + Af P' = -w^2 rho_t At uz,   P' = w^2 rho_f w."""
-    c = _delft_coefficients(wall, lib)
-    if lib == "mp":
-        w = 2 * mp.pi * f
-        A = mp.matrix([[0, 0, 1 / (c["E"] * c["At"]), -c["alpha"]],
-                       [0, 0, c["alpha"] / c["Af"], -c["inv_Ke"]],
-                       [-w ** 2 * c["rho_t"] * c["At"], 0, 0, 0],
-                       [0, w ** 2 * c["rho_f"], 0, 0]])
-        return mp.expm(A * mp.mpf(float(z))), c
-    w = 2 * math.pi * f
-    A = np.array([[0, 0, 1 / (c["E"] * c["At"]), -c["alpha"]],
-                  [0, 0, c["alpha"] / c["Af"], -c["inv_Ke"]],
-                  [-w ** 2 * c["rho_t"] * c["At"], 0, 0, 0],
-                  [0, w ** 2 * c["rho_f"], 0, 0]])
-    lam, V = np.linalg.eig(A * z)   # distinct eigenvalues +-j w z/c_F, +-j w z/c_S
-    return np.real(V @ np.diag(np.exp(lam)) @ np.linalg.inv(V)), c
-
-
-def _delft_end_rows(T, c, valve):
-    """Conditions at z = L on y0 = (0, w0, N0, P0): rows over (w0, N0, P0).
-    anchored closed valve: uz = 0, zeta = 0 -> w = 0;
-    free closed valve (massless): zeta = 0 -> w - uz = 0, total force
-    Fz = N - Af P = (external force on the node)."""
-    if valve == "anchored":
-        return [[T[0, j] for j in (1, 2, 3)], [T[1, j] for j in (1, 2, 3)]]
-    return [[T[1, j] - T[0, j] for j in (1, 2, 3)],
-            [T[2, j] - c["Af"] * T[3, j] for j in (1, 2, 3)]]
-
-
-def _delft_char(f, valve, wall, lib):
-    """Boundary determinant: z = 0 anchored (uz = 0) at the reservoir (P = 0),
-    unknowns (w0, N0)."""
-    T, c = _axial_T(f, DELFT["L"], wall, lib)
-    rows = _delft_end_rows(T, c, valve)
-    return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
-
-
-def _delft_roots(valve, wall, f_max, n_scan=3000):
-    fg = np.linspace(f_max * 1e-3, f_max, n_scan)
-    d = np.array([_delft_char(f, valve, wall, "np") for f in fg])
-    idx = np.flatnonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0)
-    out = []
-    with mp.workdps(30):
-        for i in idx:
-            a, b = mp.mpf(float(fg[i])), mp.mpf(float(fg[i + 1]))
-            r = mp.findroot(lambda x: _delft_char(x, valve, wall, "mp"), (a, b),
-                            solver="illinois", maxsteps=200)
-            assert a <= r <= b
-            out.append(float(r))
-    return np.array(out)
-
-
 @pytest.mark.parametrize("valve", ["anchored", "free"])
 def test_delft_problem_a_natural_frequencies(valve):
     """Delft Hydraulics benchmark Problem A (thin-wall 4-equation model):
@@ -546,7 +474,7 @@ def test_delft_problem_a_natural_frequencies(valve):
 
     Source: VALIDATION.md sec. 2 (Tijsseling 1996 review, J. Fluids Struct.
     10:109-146; Tijsseling 2003) for the data; the reference values are the
-    independent 30-digit transfer-matrix calculation of this file
+    independent 30-digit transfer-matrix calculation (references)
     (PHYSICS.md sec. 3.3, thin-wall coefficients At = 2 pi Ri e,
     alpha = nu Ri/(E e), 1/Ke = 1/K + 2 Ri/(E e)).  A sign-change scan with
     3000 points (step 0.05 Hz; roots are >= 9 Hz apart) brackets every root.
@@ -587,29 +515,6 @@ def test_delft_wave_speeds_closed_closed(wall):
     assert ref[-1] < f_max < 6 * cF / (2 * L)
     assert f.size == ref.size, (f, ref)
     np.testing.assert_allclose(f, ref, rtol=RTOL_EXACT, atol=0)
-
-
-def _delft_forced(f, valve, excite, z_out):
-    """Forced response at 30 digits: states y(z) = (uz, w, N, P) at z_out."""
-    with mp.workdps(30):
-        f = mp.mpf(float(f))
-        T, c = _axial_T(f, DELFT["L"], "thin", "mp")
-        rows = _delft_end_rows(T, c, valve)
-        if excite == "A:p":          # unit pressure at the reservoir, P(0) = 1
-            M = mp.matrix([[rows[0][0], rows[0][1]], [rows[1][0], rows[1][1]]])
-            rhs = mp.matrix([-rows[0][2], -rows[1][2]])
-            x = mp.lu_solve(M, rhs)
-            y0 = mp.matrix([0, x[0], x[1], 1])
-        else:                        # "B:fz": unit force on the free valve, P(0) = 0
-            M = mp.matrix([[rows[0][0], rows[0][1]], [rows[1][0], rows[1][1]]])
-            x = mp.lu_solve(M, mp.matrix([0, 1]))
-            y0 = mp.matrix([0, x[0], x[1], 0])
-        out = {}
-        for z in z_out:
-            Tz, _ = _axial_T(f, z, "thin", "mp")
-            y = Tz * y0
-            out[z] = [complex(v) for v in y]
-        return out, c
 
 
 @pytest.mark.parametrize("valve", ["anchored", "free"])

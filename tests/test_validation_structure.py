@@ -10,7 +10,8 @@ Every test names its source in the docstring; the sources are
   manual V2.02.153, shell reference of a thin straight pipe);
 * the closed-form oracles of tests/oracles/closed_forms.py (written from the
   same documents, sharing no code with src/);
-* an independent transfer-matrix calculation written in this file: the 4x4
+* an independent transfer-matrix calculation (pipefsi.verify.references,
+  shared with ``pipefsi verify``, no code shared with the solver): the 4x4
   lateral block of PHYSICS.md sec. 3.1 transcribed directly, exponentiated
   with ``mpmath.expm`` at 30 significant digits, the boundary determinant
   bracketed on a fine double-precision scan and polished with
@@ -30,7 +31,6 @@ import math
 import sys
 from pathlib import Path
 
-import mpmath as mp
 import numpy as np
 import pytest
 
@@ -43,6 +43,14 @@ from oracles.closed_forms import (  # noqa: E402
     euler_frequencies,
     timoshenko_ss_frequencies,
     torsion_fixed_fixed_frequencies,
+)
+# the independent exact Timoshenko transfer matrix (PHYSICS.md sec. 3.1),
+# shared with ``pipefsi verify`` (pipefsi.verify.references)
+from oracles.closed_forms import (  # noqa: E402
+    beam_properties as _props,
+    first_order_drop as _first_order_drop,
+    lateral_characteristic as _lateral_char,
+    scan_roots as _scan_roots,
 )
 
 RTOL_EXACT = 1e-8   # model == closed form (see module docstring)
@@ -83,144 +91,6 @@ def _bending_pairs(ds, kinds=("bending",)):
     return 0.5 * (f1 + f2)
 
 
-def _props(section, fluid):
-    """Beam coefficients from the section data (PHYSICS.md sec. 3), own arithmetic."""
-    mat = section.material
-    Ri = section.inner_diameter / 2
-    Ro = Ri + (section.wall_thickness if section.wall_thickness is not None
-               else (section.outer_diameter - section.inner_diameter) / 2)
-    At = math.pi * (Ro ** 2 - Ri ** 2)
-    Af = math.pi * Ri ** 2
-    It = math.pi * (Ro ** 4 - Ri ** 4) / 4
-    If = math.pi * Ri ** 4 / 4
-    nu = mat.poisson_ratio
-    G = mat.shear_modulus if mat.shear_modulus is not None else mat.youngs_modulus / (2 * (1 + nu))
-    mr = Ri / Ro
-    q = (1 + mr ** 2) ** 2
-    kappa = (section.shear_coefficient if section.shear_coefficient is not None
-             else 6 * (1 + nu) * q / ((7 + 6 * nu) * q + (20 + 12 * nu) * mr ** 2))
-    return dict(E=mat.youngs_modulus, G=G, nu=nu, kappa=kappa, At=At, Af=Af, It=It, J=2 * It,
-                EI=mat.youngs_modulus * It, kGA=kappa * G * At,
-                m=mat.density * At + fluid.density * Af,
-                r=mat.density * It + fluid.density * If, rho_t=mat.density, Ri=Ri, Ro=Ro)
-
-
-# ---------------------------------------------------------------------------
-# helpers: independent exact Timoshenko transfer matrix (PHYSICS.md sec. 3.1)
-# ---------------------------------------------------------------------------
-
-# state of the x-z plane: (ux, theta_y, My, Fx); prescribed (zero) components
-_PRESCRIBED = {"clamped": (0, 1), "pinned": (0, 2), "free": (2, 3)}
-
-
-def _expm_batch(A):
-    """exp of a stack of small real matrices (..., k, k): scaling and squaring
-    with a degree-18 Taylor polynomial, einsum only (no BLAS threads, which
-    are slow for 4x4 matrices on a loaded machine).  Relative accuracy ~1e-15
-    for the moderate norms here; used only to *bracket* roots (the roots
-    themselves are polished with mpmath.expm at 30 digits)."""
-    A = np.asarray(A, dtype=float)
-    nrm = np.abs(A).sum(axis=-2).max(axis=-1)
-    s = np.maximum(0, np.ceil(np.log2(np.maximum(nrm, 1e-300) / 0.5))).astype(int)
-    X = A / (2.0 ** s)[..., None, None]
-    eye = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
-    T = eye.copy()
-    term = eye.copy()
-    for k in range(1, 19):
-        term = np.einsum("...ij,...jk->...ik", term, X) / k
-        T = T + term
-    for it in range(int(s.max(initial=0))):
-        sq = np.einsum("...ij,...jk->...ik", T, T)
-        T = np.where((it < s)[..., None, None], sq, T)
-    return T
-
-
-def _lateral_A(w, p, lib):
-    """PHYSICS.md sec. 3.1, x-z plane, in the order (ux, theta_y, My, Fx):
-    ux' = theta_y + Fx/(kGA), theta_y' = My/EI, My' = -Fx - w^2 r theta_y,
-    Fx' = -w^2 m ux.  ``w`` scalar (mp) or array (np, returns a stack)."""
-    if lib == "mp":
-        EI, kGA, m, r = (mp.mpf(float(p[k])) for k in ("EI", "kGA", "m", "r"))
-        return mp.matrix([[0, 1, 0, 1 / kGA],
-                          [0, 0, 1 / EI, 0],
-                          [0, -w ** 2 * r, 0, -1],
-                          [-w ** 2 * m, 0, 0, 0]])
-    w = np.asarray(w, dtype=float)
-    A = np.zeros(w.shape + (4, 4))
-    A[..., 0, 1] = 1.0
-    A[..., 0, 3] = 1 / p["kGA"]
-    A[..., 1, 2] = 1 / p["EI"]
-    A[..., 2, 1] = -w ** 2 * p["r"]
-    A[..., 2, 3] = -1.0
-    A[..., 3, 0] = -w ** 2 * p["m"]
-    return A
-
-
-def _lateral_char(f, p, L, end0, endL, tip_mass=0.0, lib="np"):
-    """Boundary determinant of a uniform Timoshenko span (real for real f).
-
-    z = 0: the two components of ``_PRESCRIBED[end0]`` vanish, the other two
-    are the unknowns.  z = L: the prescribed components of ``endL`` vanish;
-    a point mass M at a free end gives (node rule of PHYSICS.md sec. 5,
-    f = w^2 M u) My(L) = 0 and Fx(L) - w^2 M ux(L) = 0.
-    """
-    if lib == "mp":
-        w = 2 * mp.pi * f
-        T = mp.expm(_lateral_A(w, p, "mp") * mp.mpf(float(L)))
-        Mt = mp.mpf(float(tip_mass))
-    else:  # vectorised over an array of f
-        w = 2 * np.pi * np.asarray(f, dtype=float)
-        T = _expm_batch(_lateral_A(w, p, "np") * L)
-        T = np.moveaxis(T, (-2, -1), (0, 1))     # T[i, j] -> array over f
-        Mt = tip_mass
-    free0 = [i for i in range(4) if i not in _PRESCRIBED[end0]]
-    rows = []
-    for i in _PRESCRIBED[endL]:
-        if endL == "free" and i == 3 and tip_mass:
-            rows.append([T[3, j] - w ** 2 * Mt * T[0, j] for j in free0])
-        else:
-            rows.append([T[i, j] for j in free0])
-    return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
-
-
-def _first_order_drop(bl, L, p, end0, endL, tip_mass=0.0):
-    """First-order Timoshenko correction eps of an Euler-Bernoulli mode.
-
-    Rayleigh/Reissner perturbation of the Euler mode W(z), beta = bl/L
-    (PHYSICS.md sec. 3.1 with r and 1/(kappa G At) small), primes = d/dz:
-
-        eps = r int W'^2 / (m int W^2 + M W(L)^2)            rotary inertia
-            + (E It/(kappa G At)) int W'''^2 / int W''^2      shear compliance
-
-    so that w_T^2 = w_E^2 (1 - eps + O(eps^2)) and 1 - f_T/f_E = eps/2 + O(eps^2).
-    For pinned ends eps = beta^2 (r/m + E It/(kappa G At)).  The Euler mode
-    comes from the Euler transfer matrix (state W, W', W'', W'''), the
-    integrals from 120-point Gauss-Legendre (exact to rounding for these
-    smooth shapes).  A tip mass M adds E It W'''(L) = -w^2 M W(L).
-    """
-    beta = bl / L
-    w2 = beta ** 4 * p["EI"] / p["m"]
-    A = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [beta ** 4, 0, 0, 0]], dtype=float)
-    TL = _expm_batch(A * L)
-    free0 = [i for i in range(4) if i not in _PRESCRIBED[end0]]
-    rows = []
-    for i in _PRESCRIBED[endL]:
-        if endL == "free" and i == 3 and tip_mass:
-            rows.append(p["EI"] * TL[3] + w2 * tip_mass * TL[0])
-        else:
-            rows.append(TL[i])
-    B = np.array([[r[j] for j in free0] for r in rows])
-    y0 = np.zeros(4)
-    y0[free0] = np.linalg.svd(B)[2][-1]        # null vector of the 2x2 end condition
-    gx, gw = np.polynomial.legendre.leggauss(120)
-    z, wq = 0.5 * L * (gx + 1), 0.5 * L * gw
-    Y = np.einsum("nij,j->ni", _expm_batch(A[None] * z[:, None, None]), y0)
-    WL = (TL @ y0)[0]
-    I = [np.sum(wq * Y[:, k] ** 2) for k in range(4)]
-    return (p["r"] * I[1] / (p["m"] * I[0] + tip_mass * WL ** 2)
-            + p["EI"] / p["kGA"] * I[3] / I[2])
-
-
 def _assert_slender_limit(f_t, f_e, eps):
     """Timoshenko below Euler by the first-order slenderness correction.
 
@@ -236,27 +106,6 @@ def _assert_slender_limit(f_t, f_e, eps):
     print(f"Euler {f_e}, Timoshenko {f_t}, 1 - fT/fE = {drop}, eps/2 = {eps / 2}")
     assert np.all(drop > 0), drop
     assert np.all(np.abs(drop - eps / 2) <= eps ** 2), (drop, eps / 2, eps ** 2)
-
-
-def _scan_roots(char, f_max, n_scan=1200, f_lo=None):
-    """All sign changes of ``char(f, lib)`` on (f_lo, f_max], polished at 30 digits.
-
-    The scan step (f_max / n_scan) is far below the spacing of the roots of
-    any case here (>= 100 steps), and each bracket is then refined with the
-    bracketing Illinois method in mpmath; roots are returned in Hz.
-    """
-    f_lo = f_max * 1e-3 if f_lo is None else f_lo
-    fg = np.linspace(f_lo, f_max, n_scan)
-    d = char(fg, "np")
-    idx = np.flatnonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0)
-    roots = []
-    with mp.workdps(30):
-        for i in idx:
-            a, b = mp.mpf(float(fg[i])), mp.mpf(float(fg[i + 1]))
-            r = mp.findroot(lambda x: char(x, "mp"), (a, b), solver="illinois", maxsteps=200)
-            assert a <= r <= b, (a, r, b)
-            roots.append(float(r))
-    return np.array(roots)
 
 
 # ---------------------------------------------------------------------------
@@ -332,7 +181,7 @@ def test_thomson_beams(ends, water, slender):
     Applications, App. D: beta_n L), oracle ``euler_beta_L`` for the full
     precision eigenvalues, PHYSICS.md sec. 8 (Timoshenko simply supported,
     oracle ``timoshenko_ss_frequencies``) and the independent exact
-    Timoshenko transfer matrix of this file (PHYSICS.md sec. 3.1).
+    Timoshenko transfer matrix (references, PHYSICS.md sec. 3.1).
 
     Checks: (a) every bending frequency is a double root (x and y planes);
     (b) the solver equals exact Timoshenko theory to RTOL_EXACT (for
@@ -417,7 +266,7 @@ def test_code_aster_shell_reference(ends, record_property):
     reference from Goldenveizer-Novozhilov shell theory (Haar wavelets).
 
     1. The solver's value must be exact Timoshenko theory (independent
-       transfer matrix of this file, PHYSICS.md sec. 3.1) to RTOL_EXACT: this
+       transfer matrix of the references, PHYSICS.md sec. 3.1) to RTOL_EXACT: this
        separates solver errors from the beam-vs-shell modelling difference.
     2. A Timoshenko beam lands within about 1 % (3 % for clamped-simply
        supported) of the shell value according to VALIDATION.md; the actual
@@ -458,7 +307,7 @@ def test_cantilever_tip_mass(mass_ratio, water, slender):
     Sources: PHYSICS.md sec. 8 ("mass on the end of a pipe") and sec. 5
     (concentrated mass f = w^2 m_c u); oracle
     ``cantilever_tip_mass_frequencies`` (Euler-Bernoulli, Blevins Tab. 8-8);
-    independent exact Timoshenko transfer matrix of this file with the same
+    independent exact Timoshenko transfer matrix (references) with the same
     tip condition.
 
     (a) solver == exact Timoshenko with tip mass to RTOL_EXACT;
