@@ -1,0 +1,180 @@
+"""Sensitivities of natural frequencies to model parameters.
+
+For the global system ``G(omega; p) x = 0`` (pipefsi's nonlinear
+eigenproblem, PHYSICS.md sec. 7) first-order perturbation theory gives,
+for a simple eigenvalue with right and left null vectors ``x`` and ``y``,
+
+    d omega / d p = - (y^H G_p x) / (y^H G_omega x),
+
+and for a semisimple eigenvalue of multiplicity ``k`` with bases ``X``,
+``Y`` the ``k`` derivatives are the eigenvalues of
+``-(Y^H G_omega X)^-1 (Y^H G_p X)``.  The result is invariant to the
+(parameter-dependent) row and column scalings of ``G`` because ``G x = 0``
+and ``y^H G = 0`` annihilate their derivatives, so the scaled system can be
+differentiated as it is.  ``G_omega`` is the derivative of an entire
+function, taken on a small circle (4 points, error ``O(r^4)``);
+``G_p`` is a central difference of the assembled matrices at the
+eigenvalue (error ``O(h^2)``, ``h = 1e-5 |p|``), which needs no new
+eigenvalue solution: one factorisation per mode and two assemblies per
+parameter.  Tests compare with finite differences of re-solved
+frequencies.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse.linalg as spl
+import xarray as xr
+
+from ..errors import ModelError, SolverError
+from ..model import Model
+from .params import SI_UNITS, current_value, path_kind
+
+__all__ = ["sensitivities", "sensitivity_table"]
+
+
+def _left_basis(G, k: int, rng) -> np.ndarray:
+    """Null space of ``G^H`` (n x k) by two steps of inverse iteration."""
+    try:
+        lu = spl.splu(G.conj().T.tocsc())
+    except RuntimeError:
+        n = G.shape[0]
+        lu = spl.splu((G + 1e-14 * abs(G).max() * _eye(n)).conj().T.tocsc())
+    n = G.shape[0]
+    Y = rng.standard_normal((n, k)) + 1j * rng.standard_normal((n, k))
+    for _ in range(2):
+        Y = np.linalg.qr(lu.solve(Y))[0]
+    return Y
+
+
+def _eye(n):
+    import scipy.sparse as sp
+    return sp.identity(n, dtype=complex, format="csc")
+
+
+def _system_like(model, base, path, value):
+    """A global system of the variant with the same stations as ``base``."""
+    from ..solve.system import GlobalSystem
+    m = model.replace(path, value)
+    sysm = GlobalSystem(m, base.omega_max)
+    if sysm.size != base.size or any(sysm.meshes[k].pieces != v.pieces
+                                     for k, v in base.meshes.items()):
+        return None
+    return sysm
+
+
+def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
+                  rel_step: float = 1e-5) -> xr.Dataset:
+    """Derivatives of the natural frequencies (and damping ratios) by parameters.
+
+    Parameters
+    ----------
+    model : Model
+        The model the modes were computed for.
+    modes : xarray.Dataset
+        Result of :func:`~pipefsi.natural_frequencies` for ``model``.
+    params : sequence of str
+        Dotted parameter paths (as for :func:`~pipefsi.studies.sweep`).
+    rel_step : float
+        Relative step of the central difference of the matrices.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``dfrequency`` [Hz per SI unit of the parameter] and
+        ``ddamping_ratio`` (``mode`` x ``parameter``), the normalised
+        ``elasticity = (p / f) df/dp`` (a 1 % increase of ``p`` moves ``f``
+        by ``elasticity`` %), and the parameter ``value`` and ``units``.
+        For a repeated frequency, its modes get the derivatives of the
+        split eigenvalues in ascending order.
+    """
+    from ..analysis import _eigenspaces, _system_for
+    params = [str(p) for p in params]
+    if not params:
+        raise ModelError("sensitivities: give at least one parameter path")
+    omega = np.asarray(modes["omega"].values, dtype=complex).reshape(-1)
+    if omega.size == 0:
+        raise ModelError("sensitivities: no modes given")
+    mult = np.asarray(modes["multiplet"].values).reshape(-1)
+    damped = bool(modes.attrs.get("damped", 0))
+    mdr = float(modes.attrs.get("max_damping_ratio", 0.5))
+    f_max = float(modes.attrs.get("f_max_hz", np.abs(omega).max() / (2 * math.pi)))
+    system = _system_for(model, 2 * math.pi * f_max, damped, mdr)
+    p0 = np.array([current_value(model, p) for p in params])
+    units = [SI_UNITS[path_kind(p)] for p in params]
+
+    # systems at p -/+ h, the same stations as the base system
+    pairs = []
+    for path, v in zip(params, p0):
+        h = rel_step * (abs(v) if v != 0 else 1.0)
+        for fac in (1.0, 1.7, 0.6):          # a piece count may jump at one step: try another
+            lo = _system_like(model, system, path, v - fac * h)
+            hi = _system_like(model, system, path, v + fac * h)
+            if lo is not None and hi is not None:
+                pairs.append((lo, hi, 2 * fac * h))
+                break
+        else:
+            raise SolverError(f"sensitivities: parameter '{path}' changes the discretisation at "
+                              "every small step; use finite differences of natural_frequencies")
+
+    rng = np.random.default_rng(7)
+    dw = np.zeros((omega.size, len(params)), dtype=complex)
+    circle = np.exp(0.5j * math.pi * np.arange(4))
+    for lam, idx, X in _eigenspaces(system, omega, mult, damped):
+        k = X.shape[1]
+        Y = _left_basis(system.matrix(lam), k, rng)
+        r = 1e-4 * max(abs(lam), 1.0)
+        data = system.values(lam + r * circle)
+        Gw = sum(system.matrix(None, data[i]) * np.conj(circle[i]) for i in range(4)) / (4 * r)
+        A = Y.conj().T @ (Gw @ X)                               # k x k
+        for j, (lo, hi, step) in enumerate(pairs):
+            Gp = (hi.matrix(lam) - lo.matrix(lam)) / step
+            B = Y.conj().T @ (Gp @ X)
+            try:
+                d = np.linalg.eigvals(-np.linalg.solve(A, B))
+            except np.linalg.LinAlgError:
+                raise SolverError(f"sensitivities: the mode at {lam.real / (2 * math.pi):.6g} Hz "
+                                  "is defective (its left and right eigenvectors are orthogonal)") \
+                    from None
+            d = d[np.argsort(d.real)]
+            order = idx[np.argsort(omega[idx].real)]
+            dw[order, j] = d[:order.size]
+    df = dw.real / (2 * math.pi)
+    absw = np.abs(omega)[:, None]
+    # zeta = Im w / |w| -> d zeta = (Im dw |w| - Im w * Re(conj(w) dw)/|w|) / |w|^2
+    dabs = (np.conj(omega)[:, None] * dw).real / np.maximum(absw, 1e-300)
+    dz = (dw.imag * absw - omega.imag[:, None] * dabs) / np.maximum(absw, 1e-300) ** 2
+    f = omega.real / (2 * math.pi)
+    el = np.divide(df * p0[None, :], f[:, None], out=np.zeros_like(df), where=f[:, None] != 0)
+    coords = {"mode": modes["mode"].values, "parameter": params}
+    return xr.Dataset(
+        {"frequency": ("mode", f, {"units": "Hz", "long_name": "natural frequency"}),
+         "dfrequency": (("mode", "parameter"), df,
+                        {"units": "Hz per parameter unit", "long_name": "d f / d p"}),
+         "ddamping_ratio": (("mode", "parameter"), dz,
+                            {"units": "1 per parameter unit", "long_name": "d zeta / d p"}),
+         "elasticity": (("mode", "parameter"), el,
+                        {"units": "1", "long_name": "(p / f) d f / d p"}),
+         "value": ("parameter", p0, {"long_name": "parameter value (SI)"}),
+         "units": ("parameter", np.array(units, dtype=object), {"long_name": "SI unit"}),
+         "kind": ("mode", modes["kind"].values, {"long_name": "dominant kind of motion"})},
+        coords=coords, attrs={"model": model.name, "method": "adjoint first-order "
+                              "perturbation of G(omega; p) x = 0"})
+
+
+def sensitivity_table(sens: xr.Dataset, *, fmt: str = "{:+.3f}") -> str:
+    """A Table-5-style text table: per mode, the elasticity (p/f) df/dp of each parameter."""
+    params = [str(p) for p in sens["parameter"].values]
+    head = f"{'mode':>4} {'f [Hz]':>10} {'kind':>8}  " + "  ".join(f"{p:>14.14}" for p in params)
+    lines = [head, "-" * len(head)]
+    for i in range(sens.sizes["mode"]):
+        row = f"{int(sens['mode'][i]):>4} {float(sens['frequency'][i]):>10.3f} " \
+              f"{str(sens['kind'].values[i]):>8}  "
+        row += "  ".join(f"{fmt.format(float(sens['elasticity'].values[i, j])):>14}"
+                         for j in range(len(params)))
+        lines.append(row)
+    lines.append("elasticity = (p/f) df/dp: % change of f per % change of the parameter")
+    return "\n".join(lines)

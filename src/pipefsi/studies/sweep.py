@@ -1,0 +1,502 @@
+"""Parameter sweeps: many variants of one model, in parallel, resumable.
+
+:func:`sweep` evaluates an analysis (``"modes"`` or ``"frf"``) at every
+point of a grid or of a random / Latin-hypercube sample of dotted-path
+parameters and returns one :class:`xarray.Dataset`: for a grid, one
+dimension per parameter (named by its path), for a sample one dimension
+``point`` with the parameters as coordinates.
+
+Execution is in-process (``workers=1``), on a local process pool (default:
+all cores) or on an existing Dask cluster (``scheduler="tcp://…"`` or a
+``distributed.Client``).  With ``output=FILE.nc`` the result is written
+there as it grows (atomically, at most every ``checkpoint_s`` seconds and
+at the end); a sweep started again with the same output file and the same
+model, parameters and analysis resumes: finished points are read back,
+not recomputed.  A point whose analysis fails is recorded with its error
+(``status`` = ``"failed"``, ``error`` = the message) and does not stop the
+others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import xarray as xr
+
+from ..errors import ModelError, PipefsiError
+from ..model import Model
+from .params import (SI_UNITS, grid_points, latin_hypercube_points, parse_values, path_kind,
+                     random_points)
+from .tracking import mac_vectors, track
+
+__all__ = ["sweep", "evaluate_point", "SweepSpec"]
+
+_STATUS = ("pending", "done", "failed")
+
+
+class SweepSpec(dict):
+    """What a sweep computes at every point (JSON-serialisable)."""
+
+
+def _spec(analysis, f_max, f_min, max_damping_ratio, frequencies, excite, respond, mac_points):
+    if analysis not in ("modes", "frf"):
+        raise ModelError(f"sweep: analysis {analysis!r} unknown; allowed: modes, frf")
+    if analysis == "modes":
+        if f_max is None:
+            raise ModelError("sweep: analysis 'modes' needs f_max (Hz)")
+        if not (float(f_max) > 0 and math.isfinite(float(f_max))):
+            raise ModelError(f"sweep: f_max must be a frequency > 0 Hz, got {f_max}")
+        return SweepSpec(analysis="modes", f_max=float(f_max), f_min=float(f_min),
+                         max_damping_ratio=float(max_damping_ratio),
+                         mac_points=int(mac_points))
+    if frequencies is None or excite is None or not respond:
+        raise ModelError("sweep: analysis 'frf' needs frequencies, excite and respond")
+    f = np.asarray(frequencies, dtype=float).reshape(-1)
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
+        raise ModelError("sweep: frequencies must be finite and >= 0 Hz")
+    respond = [respond] if isinstance(respond, str) else list(respond)
+    return SweepSpec(analysis="frf", frequencies=f.tolist(), excite=str(excite),
+                     respond=[str(r) for r in respond])
+
+
+def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping) -> dict:
+    """One point of a sweep: the variant's analysis, or the error it raised.
+
+    Returns a dict with ``status`` (``"done"`` or ``"failed"``), ``error``
+    and, for ``modes``: ``frequency`` [Hz], ``damping_ratio``, ``kind``,
+    ``shape`` (MAC vectors); for ``frf``: ``response`` (dict location ->
+    complex array).  Runs in worker processes: only picklable values.
+    """
+    from ..analysis import frequency_response, natural_frequencies
+    try:
+        m = model
+        for path, v in values.items():
+            m = m.replace(path, float(v))
+        if spec["analysis"] == "modes":
+            ds = natural_frequencies(m, spec["f_max"], spec["f_min"],
+                                     max_damping_ratio=spec["max_damping_ratio"])
+            shape = mac_vectors(m, ds, spec["mac_points"]) if spec["mac_points"] > 0 \
+                else np.zeros((ds.sizes["mode"], 0), complex)
+            return {"status": "done", "error": "",
+                    "frequency": ds["frequency"].values.astype(float),
+                    "damping_ratio": ds["damping_ratio"].values.astype(float),
+                    "kind": [str(k) for k in ds["kind"].values],
+                    "shape": shape.astype(np.complex64)}
+        ds = frequency_response(m, spec["frequencies"], spec["excite"], spec["respond"])
+        return {"status": "done", "error": "",
+                "response": {k: ds[k].values for k in ds.data_vars},
+                "units": {k: ds[k].attrs.get("units", "") for k in ds.data_vars}}
+    except PipefsiError as exc:
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+    except Exception as exc:  # noqa: BLE001 - a failed point must not end the sweep
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+
+
+# ---------------------------------------------------------------- points
+def _points(model, params, sampling, n, seed):
+    if not params:
+        raise ModelError("sweep: give at least one parameter")
+    kinds = {}
+    for path in params:
+        kinds[path] = path_kind(path)
+        try:                                                 # the path exists in this model
+            model.replace(path, _probe_value(model, path))
+        except ModelError as exc:
+            msg = str(exc)
+            raise ModelError(msg if msg.startswith("parameter") else
+                             f"parameter '{path}': {msg}") from None
+    if sampling == "grid":
+        vals = {}
+        for path, v in params.items():
+            if isinstance(v, str):
+                arr = parse_values(v, kinds[path], f"parameter '{path}'")
+            else:
+                arr = np.atleast_1d(np.asarray(v, dtype=float))
+                if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+                    raise ModelError(f"parameter '{path}': values must be a non-empty 1-D list "
+                                     "of finite numbers")
+            vals[path] = arr
+        return grid_points(vals), vals, kinds
+    if sampling not in ("random", "lhs"):
+        raise ModelError(f"sweep: sampling {sampling!r} unknown; allowed: grid, random, lhs")
+    if n is None or int(n) < 1:
+        raise ModelError(f"sweep: sampling {sampling!r} needs n >= 1 samples")
+    bounds = {}
+    for path, v in params.items():
+        if isinstance(v, str):
+            arr = parse_values(v, kinds[path], f"parameter '{path}'")
+        else:
+            arr = np.asarray(v, dtype=float).reshape(-1)
+        if arr.size != 2 and not (arr.size >= 2 and isinstance(v, str) and ":" in v):
+            raise ModelError(f"parameter '{path}': sampling {sampling!r} needs bounds low,high "
+                             "(or low:high:n)")
+        bounds[path] = (float(arr.min()), float(arr.max()))
+    pts = (random_points if sampling == "random" else latin_hypercube_points)(bounds, int(n), seed)
+    return pts, None, kinds
+
+
+def _probe_value(model, path):
+    from .params import current_value
+    try:
+        return current_value(model, path)
+    except ModelError as exc:
+        msg = str(exc)
+        raise ModelError(msg if msg.startswith("parameter") else f"parameter '{path}': {msg}") \
+            from None
+
+
+# ---------------------------------------------------------------- dataset
+def _build(points, grid, kinds, spec, results, attrs) -> xr.Dataset:
+    npt = len(points)
+    status = np.array([results[i]["status"] if i in results else "pending" for i in range(npt)],
+                      dtype=object)
+    error = np.array([results[i].get("error", "") if i in results else "" for i in range(npt)],
+                     dtype=object)
+    data: dict[str, tuple] = {}
+    if spec["analysis"] == "modes":
+        width = max([len(r["frequency"]) for r in results.values() if r["status"] == "done"],
+                    default=0)
+        nsh = max([r["shape"].shape[1] for r in results.values()
+                   if r["status"] == "done" and r["shape"].size], default=0)
+        f = np.full((npt, width), np.nan)
+        z = np.full((npt, width), np.nan)
+        kind = np.full((npt, width), "", dtype=object)
+        nmodes = np.zeros(npt, dtype=int)
+        shape = np.zeros((npt, width, nsh), dtype=np.complex64) if nsh else None
+        for i, r in results.items():
+            if r["status"] != "done":
+                nmodes[i] = -1
+                continue
+            k = len(r["frequency"])
+            nmodes[i] = k
+            f[i, :k] = r["frequency"]
+            z[i, :k] = r["damping_ratio"]
+            kind[i, :k] = r["kind"]
+            if shape is not None and r["shape"].size:
+                shape[i, :k] = r["shape"]
+        data["frequency"] = (("mode",), f, {"units": "Hz", "long_name": "natural frequency"})
+        data["damping_ratio"] = (("mode",), z, {"units": "1", "long_name": "damping ratio"})
+        data["kind"] = (("mode",), kind, {"units": "1", "long_name": "dominant kind of motion"})
+        data["n_modes"] = ((), nmodes, {"units": "1",
+                                        "long_name": "number of modes in the band (-1: failed)"})
+        if shape is not None:
+            data["shape"] = (("mode", "mac_dof"), shape,
+                             {"units": "m", "long_name": "MAC shape vector (see "
+                              "pipefsi.studies.tracking)"})
+    else:
+        fr = np.asarray(spec["frequencies"])
+        for loc in spec["respond"]:
+            h = np.full((npt, fr.size), np.nan + 0j)
+            unit = ""
+            for i, r in results.items():
+                if r["status"] == "done":
+                    h[i] = r["response"][loc]
+                    unit = r["units"][loc]
+            data[loc] = (("frequency",), h, {"units": unit,
+                                             "long_name": f"response {loc} per unit {spec['excite']}"})
+    data["status"] = ((), status, {"units": "1", "long_name": "pending, done or failed"})
+    data["error"] = ((), error, {"units": "1", "long_name": "error message of a failed point"})
+
+    coords = {}
+    if spec["analysis"] == "frf":
+        coords["frequency"] = ("frequency", np.asarray(spec["frequencies"]),
+                               {"units": "Hz", "long_name": "frequency"})
+    if grid is not None:
+        dims = list(grid)
+        shp = tuple(len(grid[p]) for p in dims)
+        for p in dims:
+            coords[p] = (p, np.asarray(grid[p]), {"units": SI_UNITS[kinds[p]],
+                                                   "long_name": f"parameter {p}"})
+        vars_ = {k: (tuple(dims) + d, np.asarray(v).reshape(shp + np.asarray(v).shape[1:]), a)
+                 for k, (d, v, a) in data.items()}
+    else:
+        coords["point"] = ("point", np.arange(npt), {"units": "1", "long_name": "sample number"})
+        for p in kinds:
+            coords[p] = ("point", np.array([pt[p] for pt in points]),
+                         {"units": SI_UNITS[kinds[p]], "long_name": f"parameter {p}"})
+        vars_ = {k: (("point",) + d, v, a) for k, (d, v, a) in data.items()}
+    return xr.Dataset(vars_, coords=coords, attrs=attrs)
+
+
+def _flat(ds: xr.Dataset, name: str, grid) -> np.ndarray:
+    v = ds[name]
+    if grid is not None:
+        dims = list(grid)
+        rest = [d for d in v.dims if d not in dims]
+        v = v.transpose(*dims, *rest)
+        return np.asarray(v.values).reshape((-1,) + tuple(v.sizes[d] for d in rest))
+    return np.asarray(v.values)
+
+
+def _read_back(ds: xr.Dataset, grid, spec) -> dict[int, dict]:
+    status = _flat(ds, "status", grid).astype(str)
+    error = _flat(ds, "error", grid).astype(str)
+    out = {}
+    if spec["analysis"] == "modes":
+        f = _flat(ds, "frequency", grid)
+        z = _flat(ds, "damping_ratio", grid)
+        kind = _flat(ds, "kind", grid).astype(str)
+        nm = _flat(ds, "n_modes", grid)
+        sh = _flat(ds, "shape", grid) if "shape" in ds else None
+    for i, s in enumerate(status):
+        if s == "failed":
+            out[i] = {"status": "failed", "error": str(error[i])}
+        elif s == "done":
+            if spec["analysis"] == "modes":
+                k = int(nm[i])
+                out[i] = {"status": "done", "error": "", "frequency": f[i, :k],
+                          "damping_ratio": z[i, :k], "kind": list(kind[i, :k]),
+                          "shape": (sh[i, :k].astype(np.complex64) if sh is not None
+                                    else np.zeros((k, 0), np.complex64))}
+            else:
+                out[i] = {"status": "done", "error": "",
+                          "response": {loc: _flat(ds, loc, grid)[i] for loc in spec["respond"]},
+                          "units": {loc: ds[loc].attrs.get("units", "") for loc in spec["respond"]}}
+    return out
+
+
+def _write(ds: xr.Dataset, path: Path) -> None:
+    from ..io.results import save_dataset
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        save_dataset(ds, tmp, overwrite=True) if path.suffix == ".nc" else None
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+# ---------------------------------------------------------------- tracking
+def add_tracks(ds: xr.Dataset, dim: str | None = None, *, min_mac: float = 0.5) -> xr.Dataset:
+    """Add ``mode_track`` (mode identity by MAC) and ``tracked_frequency`` to a modes sweep.
+
+    Modes are followed along ``dim`` (default: the first parameter
+    dimension of a grid, or ``point`` of a sample taken in its order) for
+    every combination of the other parameters.  ``mode_track`` (same dims as
+    ``frequency``) numbers each mode's identity, ``tracked_frequency``
+    (``dim`` x ``track``) is its frequency along the sweep (NaN where the
+    mode is outside the band or the point failed), and ``track_kind`` its
+    dominant kind where it first appears.
+    """
+    if "shape" not in ds or "frequency" not in ds:
+        raise ModelError("add_tracks: needs a modes sweep computed with MAC shape vectors")
+    if dim is None:
+        dim = [d for d in ds["frequency"].dims if d not in ("mode",)][0]
+    others = [d for d in ds["frequency"].dims if d not in (dim, "mode")]
+    f = ds["frequency"].transpose(*others, dim, "mode")
+    sh = ds["shape"].transpose(*others, dim, "mode", "mac_dof")
+    kd = ds["kind"].transpose(*others, dim, "mode")
+    oshape = tuple(ds.sizes[d] for d in others)
+    n_dim = ds.sizes[dim]
+    F = f.values.reshape((-1, n_dim, f.sizes["mode"]))
+    S = sh.values.reshape((-1, n_dim, f.sizes["mode"], sh.sizes["mac_dof"]))
+    K = kd.values.reshape((-1, n_dim, f.sizes["mode"]))
+    ids = [track(list(F[g]), list(S[g]), min_mac=min_mac) for g in range(F.shape[0])]
+    width = max([int(i.max()) + 1 for i in ids if i.size], default=0)
+    tf = np.full((F.shape[0], n_dim, width), np.nan)
+    tk = np.full((F.shape[0], width), "", dtype=object)
+    for g, idg in enumerate(ids):
+        for k in range(n_dim):
+            for j, t in enumerate(idg[k]):
+                if t >= 0:
+                    tf[g, k, t] = F[g, k, j]
+                    if not tk[g, t]:
+                        tk[g, t] = str(K[g, k, j])
+    idarr = np.stack(ids).reshape(oshape + (n_dim, f.sizes["mode"]))
+    out = ds.copy()
+    out["mode_track"] = (tuple(others) + (dim, "mode"), idarr,
+                    {"units": "1", "long_name": f"mode identity along {dim} (by MAC; -1: none)"})
+    out["tracked_frequency"] = (tuple(others) + (dim, "track"), tf.reshape(oshape + (n_dim, width)),
+                                {"units": "Hz", "long_name": "natural frequency of each tracked mode"})
+    out["track_kind"] = (tuple(others) + ("track",), tk.reshape(oshape + (width,)),
+                         {"units": "1", "long_name": "kind of the tracked mode where it appears"})
+    out["mode_track"] = out["mode_track"].transpose(*ds["frequency"].dims)
+    out = out.assign_coords(track=("track", np.arange(width), {"units": "1",
+                                                               "long_name": "tracked mode"}))
+    out.attrs["tracked_along"] = dim
+    return out
+
+
+# ---------------------------------------------------------------- execution
+def _executor(workers, scheduler):
+    """(submit, as_completed, shutdown) for the chosen backend."""
+    if scheduler is not None:
+        try:
+            from distributed import Client, as_completed
+        except ImportError:
+            raise ModelError("sweep: a Dask scheduler needs the optional extra: "
+                             "pip install 'pipefsi[dask]'") from None
+        client = scheduler if hasattr(scheduler, "submit") else None
+        own = client is None
+        if own:
+            try:
+                client = Client(str(scheduler), timeout="10s")
+            except Exception as exc:  # noqa: BLE001
+                raise ModelError(f"sweep: cannot reach the Dask scheduler {scheduler!r}: "
+                                 f"{exc}") from None
+
+        def submit(*a):
+            return client.submit(evaluate_point, *a, pure=False)
+
+        def done(futs):
+            for fut in as_completed(futs):
+                yield fut
+
+        def close():
+            if own:
+                client.close()
+        return submit, done, close
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+
+    def submit(*a):
+        return pool.submit(evaluate_point, *a)
+
+    def done(futs):
+        yield from cf.as_completed(futs)
+
+    def close():
+        pool.shutdown(wait=True, cancel_futures=True)
+    return submit, done, close
+
+
+def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
+          analysis: str = "modes", f_max: float | None = None, f_min: float = 0.0,
+          max_damping_ratio: float = 0.5, frequencies: Sequence[float] | None = None,
+          excite: str | None = None, respond: str | Sequence[str] | None = None,
+          sampling: str = "grid", n: int | None = None, seed: int = 0,
+          workers: int | None = None, scheduler=None, output: str | Path | None = None,
+          overwrite: bool = False, checkpoint_s: float = 10.0,
+          progress: Callable[[int, int], None] | None = None,
+          mac_points: int = 3, track_modes: bool = True) -> xr.Dataset:
+    """Evaluate an analysis over many variants of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+    params : mapping of dotted path -> values
+        ``sampling="grid"``: a 1-D list of SI values, or text ``"a:b:n"`` /
+        ``"v1,v2,…"`` (units allowed).  ``"random"`` / ``"lhs"``: bounds
+        ``(low, high)`` or text ``"low,high"``.
+    analysis : {"modes", "frf"}
+        ``modes``: :func:`~pipefsi.natural_frequencies` in
+        ``[f_min, f_max]`` Hz; ``frf``: :func:`~pipefsi.frequency_response`
+        at ``frequencies`` [Hz] for ``excite`` and ``respond``.
+    sampling : {"grid", "random", "lhs"}
+        Full grid (a dimension per parameter), or ``n`` seeded samples
+        (dimension ``point``).
+    workers : int, optional
+        Local processes (default: all cores; 1 = in this process).
+    scheduler : str or distributed.Client, optional
+        Run on an existing Dask cluster instead (address ``tcp://host:port``).
+    output : path, optional
+        netCDF file written as the sweep goes and read back to resume it.
+        An existing file that holds another sweep is not touched unless
+        ``overwrite``.
+    checkpoint_s : float
+        Longest time between two writes of ``output`` [s].
+    progress : callable(done, total), optional
+    mac_points : int
+        Stations per element for the MAC shape vectors (0: no shapes, no
+        tracking).
+    track_modes : bool
+        Add mode tracks by MAC (:func:`add_tracks`) to a modes sweep.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``frequency``, ``damping_ratio``, ``kind`` (… x ``mode``, NaN/"" past
+        a point's mode count), ``n_modes``, ``shape``, ``status``, ``error``
+        and with tracking ``mode_track``, ``tracked_frequency``, ``track_kind``;
+        for ``frf`` one complex variable per response (… x ``frequency``).
+        Attributes record the model, the analysis and the failures.
+    """
+    if not isinstance(model, Model):
+        raise ModelError("sweep: model must be a pipefsi.Model")
+    spec = _spec(analysis, f_max, f_min, max_damping_ratio, frequencies, excite, respond,
+                 mac_points)
+    points, grid, kinds = _points(model, dict(params), sampling, n, seed)
+    from ..io.modelfile import to_dict
+    ident = json.dumps({"model": to_dict(model), "spec": spec, "sampling": sampling,
+                        "points": points}, sort_keys=True, default=str)
+    digest = hashlib.sha256(ident.encode()).hexdigest()
+    attrs = {"model": model.name, "analysis": spec["analysis"], "sampling": sampling,
+             "seed": int(seed), "sweep_id": digest,
+             "spec": json.dumps(spec, sort_keys=True)}
+
+    results: dict[int, dict] = {}
+    out_path = Path(output) if output is not None else None
+    if out_path is not None:
+        if out_path.suffix != ".nc":
+            raise ModelError(f"{out_path}: a sweep is saved as netCDF (.nc)")
+        if out_path.exists():
+            old = _open_existing(out_path)
+            if old is not None and old.attrs.get("sweep_id") == digest:
+                results = {i: r for i, r in _read_back(old, grid, spec).items()
+                           if r["status"] == "done"}     # failed points are tried again
+            elif not overwrite:
+                raise ModelError(f"{out_path}: exists and holds "
+                                 f"{'another sweep' if old is not None else 'something else'}; "
+                                 "not overwritten (use --force, or another output file)")
+
+    todo = [i for i in range(len(points)) if i not in results]
+    total = len(points)
+    if progress:
+        progress(total - len(todo), total)
+    last = time.monotonic()
+
+    def flush(final=False):
+        nonlocal last
+        if out_path is not None and (final or time.monotonic() - last >= checkpoint_s):
+            _write(_build(points, grid, kinds, spec, results, attrs), out_path)
+            last = time.monotonic()
+
+    workers = os.cpu_count() or 1 if workers is None else int(workers)
+    try:
+        if scheduler is None and (workers <= 1 or len(todo) <= 1):
+            for i in todo:
+                results[i] = evaluate_point(model, points[i], spec)
+                if progress:
+                    progress(len(results), total)
+                flush()
+        elif todo:
+            submit, completed, close = _executor(workers, scheduler)
+            try:
+                futs = {submit(model, points[i], spec): i for i in todo}
+                for fut in completed(list(futs)):
+                    i = futs[fut]
+                    try:
+                        results[i] = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - a worker died
+                        results[i] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                    if progress:
+                        progress(len(results), total)
+                    flush()
+            finally:
+                close()
+    finally:
+        flush(final=True)   # also on KeyboardInterrupt: what is done is kept
+    failed = sorted(i for i, r in results.items() if r["status"] == "failed")
+    attrs["n_failed"] = len(failed)
+    ds = _build(points, grid, kinds, spec, results, attrs)
+    if spec["analysis"] == "modes" and track_modes and "shape" in ds:
+        ds = add_tracks(ds)
+    if out_path is not None:
+        _write(ds, out_path)
+    return ds
+
+
+def _open_existing(path: Path) -> xr.Dataset | None:
+    from ..io.results import load_dataset
+    try:
+        return load_dataset(path)
+    except Exception:  # noqa: BLE001 - not a dataset of ours
+        return None
