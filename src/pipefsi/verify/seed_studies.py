@@ -639,3 +639,207 @@ def compute(model: Model | None = None, *, n_points: int = N_POINTS,
 def studies() -> Studies:
     """The studies on the default System 1 model, computed once per process."""
     return compute()
+
+
+# --------------------------------------------------------------------------- quantities
+
+def _ordered_violation(base: np.ndarray, var: np.ndarray, lo: float, hi: float) -> float:
+    """Largest relative distance of the ordered ratios ``var_n / base_n`` from
+    ``[lo, hi]`` (0 if all inside), over the modes present in both lists."""
+    n = min(base.size, var.size)
+    if n == 0:
+        return math.nan
+    r = var[:n] / base[:n]
+    return float(max(0.0, np.max(lo - r), np.max(r - hi)))
+
+
+def _factor(st: Studies, v: Variation, level: str) -> float:
+    """Ratio new / original of the varied property."""
+    run = st.run(v.key, level)
+    p = v.paths[0]
+    return run.values[p] / _get(system1(), p) if v.absolute else \
+        (v.higher if level == "higher" else v.lower)
+
+
+def _wall_share(m: Mode) -> float:
+    """Upper bound of the kinetic-energy share carried by a wall: axial wall
+    + bending (wall and liquid moving laterally) + torsion."""
+    return m.share("axial_wall") + m.share("bending") + m.share("torsion")
+
+
+@dataclasses.dataclass(frozen=True)
+class _Key:
+    """Original modes the comparison refers to."""
+
+    liquid: int      # pipefsi's liquid mode nearest the seed's hose-study 277.7 Hz
+    near: int        # pipefsi's mode nearest the seed's pipe-study 163.8 Hz
+    axial: list      # all axial-family modes
+
+
+def _keys(st: Studies) -> _Key:
+    return _Key(liquid=st.index_near(_BY_KEY["hose_length"].seed_mode, kind="liquid"),
+                near=st.index_near(_BY_KEY["pipe_modulus"].seed_mode),
+                axial=st.axial_indices())
+
+
+def _mode_for(st: Studies, v: Variation) -> int:
+    """The pipefsi mode compared with the seed's Table 5 mode of ``v``."""
+    k = _keys(st)
+    return k.liquid if v.part == "hose" else k.near
+
+
+# --------------------------------------------------------------------------- rows
+
+_CASE_BOUNDS = "seed studies: variational bounds"
+_CASE_RAYLEIGH = "seed studies: density, first order"
+_CASE_KORTEWEG = "seed studies: pipe modulus and liquid mode"
+_CASE_TRENDS = "seed studies: trends"
+_CASE_T4 = "seed Table 4 (pipe modulus)"
+_CASE_T5 = "seed Table 5 (two modes)"
+#: numerical accuracy of the ordered-frequency ratios: the eigensolver's
+#: residuals are <= 1e-8, frequencies agree with closed forms to ~1e-9
+#: (tests/test_validation_*), so 1e-6 leaves a factor 1000 and is still
+#: 10^4 times smaller than the ranges being checked (~1e-2).
+_TOL_BOUND = 1e-6
+
+
+def rows(st: Studies | None = None) -> list[Row]:
+    """Checkable rows of the seed studies for ``pipefsi verify``.
+
+    ``status='check'`` rows follow from physics for any geometry:
+
+    * *variational bounds* (min-max theorem of the undamped, conservative
+      model): scaling the moduli of one part by ``lam`` scales the stiffness
+      form of that part only, so every ordered natural frequency satisfies
+      ``1 <= f'_n / f_n <= sqrt(lam)`` (``lam > 1``; reversed below 1);
+      scaling a density by ``lam`` gives ``lam^-1/2 <= f'_n / f_n <= 1``;
+    * *first-order density sensitivity* (Rayleigh / Hellmann-Feynman): the
+      relative change of a mode is ``-(lam - 1) s / 2`` to first order, ``s``
+      the share of its kinetic energy carried by the varied wall, bounded
+      here by the mode's whole wall share;
+    * *Korteweg*: the liquid mode feels the pipe's modulus through the
+      liquid's wave speed in the steel only;
+    * *trends*: the hose is the most compliant part of the liquid column, so
+      a longer hose lowers, a shorter one raises every axial-family mode.
+
+    ``status='known limitation'`` rows compare with the seed's numbers: the
+    rig's geometry is assumed, so they inform and neither pass nor fail.
+    """
+    st = studies() if st is None else st
+    out: list[Row] = []
+    fb = st.base.all_frequencies
+    key = _keys(st)
+    # --- variational bounds
+    for vkey, what in (("hose_moduli", "stiffness"), ("pipe_modulus", "stiffness"),
+                       ("hose_density", "mass"), ("pipe_density", "mass")):
+        v = _BY_KEY[vkey]
+        for level in LEVELS:
+            lam = _factor(st, v, level)
+            edge = math.sqrt(lam) if what == "stiffness" else 1.0 / math.sqrt(lam)
+            lo, hi = sorted((1.0, edge))
+            fv = st.run(vkey, level).all_frequencies
+            n = min(fb.size, fv.size)
+            out.append(Row(
+                case=_CASE_BOUNDS,
+                quantity=f"{v.title} x{lam:.3f}: worst excess of f'_n/f_n beyond "
+                         f"[{lo:.4f}, {hi:.4f}] over the {n} ordered modes to {F_MAX:g} Hz",
+                reference=0.0, computed=_ordered_violation(fb, fv, lo, hi),
+                tolerance=_TOL_BOUND, kind="abs",
+                note=f"min-max theorem: the {what} form of one part scaled by {lam:.3f}; "
+                     f"tolerance = numerical accuracy of the frequencies ({_TOL_BOUND:g})"))
+    # --- first-order density sensitivity of the axial-family modes
+    for vkey in ("hose_density", "pipe_density"):
+        v = _BY_KEY[vkey]
+        for level in LEVELS:
+            lam = _factor(st, v, level)
+            for i in key.axial:
+                m = st.base.modes[i]
+                s = _wall_share(m)
+                bound = 1.2 * 0.5 * abs(lam - 1.0) * s
+                out.append(Row(
+                    case=_CASE_RAYLEIGH,
+                    quantity=f"{v.title} x{lam:.2f}: df/f of the {m.frequency:.1f} Hz {m.kind} mode",
+                    reference=0.0, computed=st.change(vkey, level, i), tolerance=bound, kind="abs",
+                    note=f"Rayleigh: |df/f| <= |lam-1| s/2 to first order, s <= {s:.4f} (the "
+                         "mode's kinetic-energy share of axial wall + bending + torsion); x1.2 "
+                         "covers the second-order term of a 20 % change"))
+    # --- Korteweg: the liquid mode and the pipe's modulus
+    v = _BY_KEY["pipe_modulus"]
+    m0 = system1()
+    a0 = _korteweg(m0)
+    mL = st.base.modes[key.liquid]
+    for level in LEVELS:
+        a1 = _korteweg(m0.replace(v.paths[0], st.run(v.key, level).values[v.paths[0]]))
+        dla = math.log(a1 / a0)
+        dlf = math.log(st.run(v.key, level).tracked(key.liquid) / mL.frequency)
+        out.append(Row(
+            case=_CASE_KORTEWEG,
+            quantity=f"E = {st.run(v.key, level).values[v.paths[0]] / 1e9:g} GPa: "
+                     f"dln f / dln a_Korteweg of the {mL.frequency:.1f} Hz liquid mode",
+            reference=0.5, computed=dlf / dla, tolerance=0.5, kind="abs",
+            note=f"in [0, 1]: to first order dln f = sum_i (V_i/V) dln a_i over the steel "
+                 f"segments' share of the liquid's strain energy (<= 1); the wall's own strain "
+                 f"energy adds ~ its share ({mL.share('axial_wall'):.4f} of the kinetic energy) "
+                 f"times dln E / dln a ({math.log(_factor(st, v, level)) / dla:.0f}); "
+                 f"Korteweg dln a = {dla:+.4f}"))
+    # --- trends: hose length
+    v = _BY_KEY["hose_length"]
+    for level, sign, word in (("higher", -1.0, "lower"), ("lower", 1.0, "raise")):
+        ch = [st.change(v.key, level, i) for i in key.axial]
+        frac = sum(1 for c in ch if sign * c > 0) / len(ch)
+        out.append(Row(
+            case=_CASE_TRENDS,
+            quantity=f"hose length x{_factor(st, v, level):.1f}: share of the {len(ch)} "
+                     f"axial-family modes whose frequency is {word}ed",
+            reference=1.0, computed=frac, tolerance=0.0, kind="abs",
+            note="the hose is the most compliant part of the liquid column (wave speed "
+                 f"{_hose_speed(m0):.0f} m/s vs {a0:.0f} m/s in the steel); changes "
+                 + ", ".join(f"{100 * c:+.1f} %" for c in ch)))
+    # --- the seed's Table 4
+    e_run = {lvl: st.run("pipe_modulus", lvl) for lvl in LEVELS}
+    seed4 = {lvl: SEED_TABLE4[round(e_run[lvl].values["materials.steel.youngs_modulus"] / 1e9) * 1e9]
+             for lvl in LEVELS if round(e_run[lvl].values["materials.steel.youngs_modulus"] / 1e9)
+             * 1e9 in SEED_TABLE4}
+    pairs = ((8, key.liquid, "its hose-study mode (Table 5), pipefsi's liquid mode"),
+             (6, key.near, "its pipe-study mode (Table 5), pipefsi's nearest mode"))
+    for j, i, what in pairs:
+        m = st.base.modes[i]
+        for lvl, s4 in seed4.items():
+            ref = s4[j] / SEED_TABLE4[207e9][j] - 1.0
+            out.append(Row(
+                case=_CASE_T4,
+                quantity=f"E = {e_run[lvl].values['materials.steel.youngs_modulus'] / 1e9:g} GPa: "
+                         f"df/f, seed f{j + 1} ({SEED_TABLE4[207e9][j]} Hz) vs pipefsi "
+                         f"{m.frequency:.1f} Hz {m.kind}",
+                reference=ref, computed=st.change("pipe_modulus", lvl, i), tolerance=0.01,
+                kind="abs", status="known limitation",
+                note=f"seed f{j + 1} = {what}; geometry assumed, so the comparison informs "
+                     "(1 percentage point would count as agreement)"))
+    # --- the seed's Table 5
+    for v in VARIATIONS:
+        i = _mode_for(st, v)
+        m = st.base.modes[i]
+        for level in LEVELS:
+            seed_f = v.seed_higher if level == "higher" else v.seed_lower
+            out.append(Row(
+                case=_CASE_T5,
+                quantity=f"{v.title} {level} (pipefsi x{_factor(st, v, level):.3f}): df/f, seed "
+                         f"{v.seed_mode} Hz vs pipefsi {m.frequency:.1f} Hz {m.kind}",
+                reference=seed_f / v.seed_mode - 1.0, computed=st.change(v.key, level, i),
+                tolerance=0.02, kind="abs", status="known limitation",
+                note="the seed does not state its variation (pipefsi assumes the factor shown) "
+                     "nor its geometry: only the sign is comparable; 2 percentage points "
+                     "would count as agreement"))
+    return out
+
+
+def _hose_speed(model: Model) -> float:
+    """Liquid wave speed in the hose from pipefsi's section coefficients [m/s]."""
+    from ..model import Pipe
+    hose = next(el for el in model.elements if isinstance(el, Pipe) and el.kind == "hose")
+    rho = model.fluid.density
+    sec = hose.section
+    # effective bulk modulus from the thin-wall hoop compliance (an estimate for the note)
+    d, e = 2 * sec.inner_radius, sec.thickness
+    K = model.fluid.bulk_modulus
+    return math.sqrt(K / rho / (1.0 + K * d / (sec.material.hoop * e)))
