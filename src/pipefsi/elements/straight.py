@@ -29,10 +29,10 @@ import numpy as np
 
 from ..materials import Fluid, Section
 from ..state import N_STATE
-from .funcs import even_expm, quadratic_roots
+from .funcs import c0, c0_dd, c1, c1_dd, even_expm, quadratic_roots
 
 __all__ = ["LineProperties", "line_properties", "system_matrix", "field_matrix",
-           "max_wavenumber", "BLOCKS"]
+           "field_matrices", "max_wavenumber", "BLOCKS"]
 
 #: Index sets of the decoupled blocks in the local state.
 BLOCKS = {
@@ -193,6 +193,70 @@ def field_matrix(p: LineProperties, omega: np.ndarray, length: float | np.ndarra
     for name, (Ab, s1, s2) in _blocks(p, omega).items():
         idx = np.array(BLOCKS[name])
         T[:, idx[:, None], idx[None, :]] = even_expm(Ab, s1, s2, length)
+    return T
+
+
+#: Flat positions (row * 14 + col) of each block's entries in the 14x14 local matrix.
+_BLOCK_POS = {name: (np.array(idx)[:, None] * N_STATE + np.array(idx)[None, :]).ravel()
+              for name, idx in BLOCKS.items()}
+
+
+def field_matrices(p: LineProperties, omega: np.ndarray, lengths: np.ndarray, *,
+                   reverse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Field matrices ``T(l) = expm(A l)`` for every frequency and every length.
+
+    The same closed form as :func:`field_matrix`, rearranged for many lengths
+    at once: with ``g = c0(s1) I + c0[s1, s2] (A^2 - s1 I)`` and
+    ``h = c1(s1) I + c1[s1, s2] (A^2 - s1 I)`` per block,
+
+        T(l) = g + A h = a0 I + a1 A + a2 A^2 + a3 A^3,
+        a0 = c0(s1) - s1 c0[s1, s2],  a1 = c1(s1) - s1 c1[s1, s2],
+        a2 = c0[s1, s2],              a3 = c1[s1, s2].
+
+    ``A``, its powers and the roots ``s1, s2`` depend on the frequency only,
+    so they are computed once per frequency; each length costs four scalar
+    functions per block and one small matrix product.  ``a0, a2`` are even
+    and ``a1, a3`` odd in ``l``, so ``T(-l) = T(l)^-1`` comes for the price
+    of one more product.
+
+    Parameters
+    ----------
+    p : LineProperties
+    omega : (n,) array
+        Angular frequencies [rad/s], complex allowed.
+    lengths : (m,) array
+        Lengths [m].
+    reverse : bool, optional
+        Also return ``T(-l)``.
+
+    Returns
+    -------
+    T : (n, m, 14, 14) complex ndarray
+        Local field matrices; with ``reverse`` a tuple ``(T(l), T(-l))``.
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    L = np.atleast_1d(np.asarray(lengths, dtype=float))
+    n, m = omega.shape[0], L.shape[0]
+    T = np.zeros((n, m, N_STATE * N_STATE), dtype=complex)
+    Tr = np.zeros_like(T) if reverse else None
+    LL = np.broadcast_to(L[None, :], (n, m))
+    odd = np.array([1.0, -1.0, 1.0, -1.0])
+    for name, (Ab, s1, s2) in _blocks(p, omega).items():
+        k = Ab.shape[-1]
+        A2 = Ab @ Ab
+        powers = np.stack([np.broadcast_to(np.eye(k), Ab.shape), Ab, A2, A2 @ Ab], axis=1)
+        powers = powers.reshape(n, 4, k * k)
+        S1 = np.broadcast_to(s1[:, None], (n, m))
+        S2 = np.broadcast_to(s2[:, None], (n, m))
+        d0 = c0_dd(S1, S2, LL)
+        d1 = c1_dd(S1, S2, LL)
+        coef = np.stack([c0(S1, LL) - S1 * d0, c1(S1, LL) - S1 * d1, d0, d1], axis=-1)
+        T[:, :, _BLOCK_POS[name]] = coef @ powers
+        if reverse:
+            Tr[:, :, _BLOCK_POS[name]] = (coef * odd) @ powers
+    T = T.reshape(n, m, N_STATE, N_STATE)
+    if reverse:
+        return T, Tr.reshape(n, m, N_STATE, N_STATE)
     return T
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..elements.point import Orifice
-from ..elements.straight import LineProperties, field_matrix, line_properties, max_wavenumber
+from ..elements.straight import LineProperties, field_matrices, line_properties, max_wavenumber
 from ..errors import ModelError
 from ..model import Model, Pipe
 from ..state import N_STATE, NODE_DOFS, P, ZETA, frame_rotation, state_rotation
@@ -115,13 +115,13 @@ class GlobalSystem:
                 station += 2
         self.n_stations = station
         self.size = N_STATE * station
-        self.node_ends: dict[str, list[tuple[int, int]]] = {}
-        for nd in model.nodes:
-            ends = []
-            for name, sign in model.ends(nd.name):
-                m = self.meshes[name]
-                ends.append((m.first_station if sign > 0 else m.last_station, sign))
-            self.node_ends[nd.name] = ends
+        # element ends per node, in the order of Model.ends (elements in order,
+        # the start before the end), built in one pass (Model.ends is O(elements))
+        self.node_ends: dict[str, list[tuple[int, int]]] = {nd.name: [] for nd in model.nodes}
+        for el in model.elements:
+            m = self.meshes[el.name]
+            self.node_ends[el.start].append((m.first_station, +1))
+            self.node_ends[el.end].append((m.last_station, -1))
         self.fixed = _effective_restraints(model)
         self._set_scales()
         self._build()
@@ -146,6 +146,7 @@ class GlobalSystem:
     # ---------------------------------------------------------- assembly
     def _build(self) -> None:
         self._blocks: list[tuple[np.ndarray, np.ndarray, object]] = []
+        self._line_groups: list[_LineGroup] = []
         row = 0
         eye_idx = np.arange(N_STATE)
         # element relations
@@ -227,6 +228,22 @@ class GlobalSystem:
         self._c_vals = np.concatenate(c_vals) if c_vals else np.zeros(0, complex)
         self._p_slots = np.concatenate(p_slots) if p_slots else np.zeros(0, np.int64)
         self._p_coef = np.concatenate(p_coef, axis=1) if p_coef else np.zeros((3, 0), complex)
+        # the same non-field entries by (row, col) with polynomial coefficients
+        # (constants as degree 0), for solvers that work on the block structure
+        pr, pc, pk = [], [], []
+        for r, cidx, v in self._blocks:
+            if isinstance(v, _Poly):
+                pk.append(v.coef)
+            elif callable(v):
+                continue
+            else:
+                vv = np.asarray(v, dtype=complex)
+                pk.append(np.stack([vv, np.zeros_like(vv), np.zeros_like(vv)]))
+            pr.append(r)
+            pc.append(cidx)
+        self._entry_rows = np.concatenate(pr)
+        self._entry_cols = np.concatenate(pc)
+        self._entry_coef = np.concatenate(pk, axis=1)
         del self._blocks
 
     def _add(self, rows, cols, values) -> None:
@@ -234,21 +251,22 @@ class GlobalSystem:
                              values))
 
     def _line_values(self, meshes: list[ElementMesh]):
-        """Values of ``-D^-1 Q T(h) Q^T D`` for every piece of elements sharing a section."""
-        d = self.scale
-        props = meshes[0].props
-        h = np.array([m.piece_length for m in meshes])
-        Q = np.stack([m.Q for m in meshes])                       # (e, 14, 14)
-        reps = [m.pieces for m in meshes]
-        ratio = d[None, :] / d[:, None]                           # D^-1 (.) D
+        """Values of ``-D^-1 Q T(h) Q^T D`` for every piece of elements sharing a section.
+
+        The field matrices are evaluated once per distinct piece length
+        (:func:`field_matrices`), rotated once per distinct (length, frame)
+        pair, and gathered into the CSC data of every piece by one index.
+        """
+        group = _LineGroup(meshes, self.scale)
+        self._line_groups.append(group)
+        reps = np.array([m.pieces for m in meshes])
+        # per piece entry: flat index into the (combination, 196) array
+        src = (np.repeat(group.combo, reps)[:, None] * (N_STATE * N_STATE)
+               + np.arange(N_STATE * N_STATE)[None, :]).ravel()
 
         def values(omega: np.ndarray) -> np.ndarray:
-            nf, ne = omega.shape[0], len(meshes)
-            T = field_matrix(props, np.repeat(omega, ne), np.tile(h, nf))
-            T = T.reshape(nf, ne, N_STATE, N_STATE)
-            Tg = np.einsum("eij,fejk,elk->feil", Q, T, Q, optimize=True)
-            Ts = -(Tg * ratio).reshape(nf, ne, N_STATE * N_STATE)
-            return np.concatenate([np.tile(Ts[:, e], (1, reps[e])) for e in range(ne)], axis=1)
+            Tg = group.transfers(omega)                           # (nf, nc, 14, 14)
+            return np.negative(Tg.reshape(Tg.shape[0], -1)[:, src])
         return values
 
     def _orifice_values(self, el: Orifice) -> "_Poly":
@@ -326,6 +344,44 @@ class GlobalSystem:
         if data is None:
             data = self.values(np.array([omega]))[0]
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.size, self.size))
+
+    def piece_transfers(self, omega: np.ndarray, reverse: bool = False):
+        """Scaled global transfer matrices of one piece of every line element.
+
+        ``S_{i+1} = M S_i`` between successive stations of an element, in the
+        scaled unknowns: ``M = D^-1 Q T(h) Q^T D``; with ``reverse`` also
+        ``T(-h)`` (``S_i`` from ``S_{i+1}``).
+
+        Returns
+        -------
+        dict
+            element name -> ``(M, M_rev or None)``, each ``(n, 14, 14)``
+            (views into shared arrays: elements of the same section, piece
+            length and direction share one matrix).
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        out = {}
+        for g in self._line_groups:
+            res = g.transfers(omega, reverse=reverse)
+            Tg, Tr = res if reverse else (res, None)
+            for m, c in zip(g.meshes, g.combo):
+                out[m.name] = (Tg[:, c], Tr[:, c] if reverse else None)
+        return out
+
+    def entries(self, omega: np.ndarray, rows: np.ndarray | None = None):
+        """Non-field entries of ``G`` (constants and polynomials in omega).
+
+        Returns ``(r, c, v)``: row and column indices ``(k,)`` and values
+        ``(n, k)``, restricted to ``rows`` (a boolean mask over rows) if given.
+        Duplicates are not summed.
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        r, c, k = self._entry_rows, self._entry_cols, self._entry_coef
+        if rows is not None:
+            sel = rows[r]
+            r, c, k = r[sel], c[sel], k[:, sel]
+        w = omega[:, None]
+        return r, c, k[0] + w * (k[1] + w * k[2])
 
     # -------------------------------------------------- excitation / states
     def rhs(self, omega: np.ndarray, location: str) -> np.ndarray:
@@ -408,6 +464,42 @@ def _effective_restraints(model: Model) -> dict[str, frozenset[str]]:
                 keep.add(dof)
         out[nd.name] = frozenset(keep)
     return out
+
+
+class _LineGroup:
+    """Elements of one section: distinct piece lengths and (length, frame) pairs."""
+
+    def __init__(self, meshes: list[ElementMesh], scale: np.ndarray) -> None:
+        self.meshes = meshes
+        self.props = meshes[0].props
+        h = np.array([m.piece_length for m in meshes])
+        self.h, h_idx = np.unique(h, return_inverse=True)
+        keys: dict[tuple[int, bytes], int] = {}
+        combo, c_h, c_Q = [], [], []
+        for m, hi in zip(meshes, h_idx):
+            key = (int(hi), np.ascontiguousarray(m.Q).tobytes())
+            if key not in keys:
+                keys[key] = len(keys)
+                c_h.append(int(hi))
+                c_Q.append(m.Q)
+            combo.append(keys[key])
+        self.combo = np.array(combo)             # combination index per element
+        self.c_h = np.array(c_h)                 # length index per combination
+        self.Q = np.stack(c_Q)                   # (nc, 14, 14)
+        self.QT = np.ascontiguousarray(np.swapaxes(self.Q, 1, 2))
+        self.ratio = scale[None, :] / scale[:, None]   # D^-1 (.) D
+        self.identity = bool(np.all([np.array_equal(Q, np.eye(N_STATE)) for Q in c_Q]))
+
+    def transfers(self, omega: np.ndarray, reverse: bool = False):
+        """``D^-1 Q T(h) Q^T D`` per combination, ``(n, nc, 14, 14)`` (and ``T(-h)``)."""
+        res = field_matrices(self.props, omega, self.h, reverse=reverse)
+        out = []
+        for T in (res if reverse else (res,)):
+            T = T[:, self.c_h] * self.ratio                       # (n, nc, 14, 14)
+            if not self.identity:
+                T = self.Q @ T @ self.QT
+            out.append(T)
+        return tuple(out) if reverse else out[0]
 
 
 class _Poly:
