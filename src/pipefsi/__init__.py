@@ -11,12 +11,13 @@ from .elements.point import Accumulator, Orifice
 from .errors import ModelError, PipefsiError, SolverError
 from .materials import Fluid, Material, Section
 from .model import Hose, Model, Node, Pipe
+from .timedomain import transient
 from . import io, plot  # noqa: E402  (pf.io.load, pf.plot.frf)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
-    "natural_frequencies", "mode_shapes", "frequency_response", "is_damped",
+    "natural_frequencies", "mode_shapes", "frequency_response", "is_damped", "transient",
     "PipefsiError", "ModelError", "SolverError", "__version__", "io", "plot",
 ]
