@@ -50,9 +50,23 @@ from ..modal import ENERGY_KINDS
 from ..model import Model
 from .cases import Row
 
-__all__ = ["SYSTEM1_TOML", "VARIATIONS", "SEED_TABLE4", "Variation", "Run", "Studies",
-           "system1", "undamped", "vary", "similarity", "track", "compute", "studies",
-           "report_section", "rows"]
+__all__ = [
+    "SEED_TABLE4",
+    "SYSTEM1_TOML",
+    "VARIATIONS",
+    "Run",
+    "Studies",
+    "Variation",
+    "compute",
+    "report_section",
+    "rows",
+    "similarity",
+    "studies",
+    "system1",
+    "track",
+    "undamped",
+    "vary",
+]
 
 #: The assumed System 1 model (identical to ``examples/system1.toml``; a test
 #: keeps the two equal).  Only the materials come from the seed's Table 1;
@@ -537,7 +551,7 @@ class Studies:
         ``{(key, level): Run}``.
     z0 : float
         Characteristic impedance ``rho a / A_f`` of the steel line [Pa s/m^3]
-        (Korteweg wave speed), the reference of the axial FRF's dB.
+        (:func:`_liquid_speed`), the reference of the axial FRF's dB.
     times : dict
         Wall times [s]: ``"modes"``, ``"frf"``.
     """
@@ -566,12 +580,31 @@ class Studies:
         return [i for i, m in enumerate(self.base.modes) if m.family == "axial"]
 
 
-def _korteweg(model: Model, section: str = "tube") -> float:
-    """Thin-wall Korteweg wave speed of the liquid in ``section`` [m/s]."""
+def _liquid_speed(model: Model, section: str = "tube") -> float:
+    """Liquid wave speed in ``section`` with the wall's compliance [m/s].
+
+    Korteweg's speed with the thick-wall (Lame) hoop compliance of PHYSICS.md
+    sec. 3.3, ``1/K_e = 1/K + (2/E_theta) [(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]``,
+    written out here independently of the solver; within 12 % (of the wall
+    term) of the thin-wall ``D / (E e)`` for the steel tube.
+    """
     sec = next(s for s in model.sections if s.name == section)
-    K, rho = model.fluid.bulk_modulus, model.fluid.density
-    d = 2 * sec.inner_radius
-    return math.sqrt(K / rho / (1.0 + K * d / (sec.material.youngs_modulus * sec.thickness)))
+    mat = sec.material
+    ri, ro = sec.inner_radius, sec.outer_radius
+    inv_ke = 1.0 / model.fluid.bulk_modulus + (2.0 / mat.hoop) * (
+        (ro ** 2 + ri ** 2) / (ro ** 2 - ri ** 2) + mat.poisson_ratio)
+    return math.sqrt(1.0 / (model.fluid.density * inv_ke))
+
+
+def _wall_compliance_share(model: Model, section: str = "tube") -> float:
+    """Share of the liquid's effective compliance ``1/K_e`` due to the wall."""
+    return 1.0 - (_liquid_speed(model, section) / model.fluid.wave_speed) ** 2
+
+
+def _steel_lateral_share(model: Model, section: str = "tube") -> float:
+    """Share of the wall in the line's mass per length (wall + liquid)."""
+    sec = next(s for s in model.sections if s.name == section)
+    return sec.material.density * sec.wall_area / sec.line_mass(model.fluid)
 
 
 def _modal_run(model: Model, key: str, level: str, values: dict) -> Run:
@@ -610,7 +643,7 @@ def compute(model: Model | None = None, *, n_points: int = N_POINTS,
     """
     model = system1() if model is None else model
     tube = next(s for s in model.sections if s.name == "tube")
-    z0 = model.fluid.density * _korteweg(model) / tube.fluid_area
+    z0 = model.fluid.density * _liquid_speed(model) / tube.fluid_area
     t0 = time.perf_counter()
     base = _modal_run(model, "original", "original", {})
     base.match, base.mac = list(range(len(base.modes))), [1.0] * len(base.modes)
@@ -739,6 +772,7 @@ def rows(st: Studies | None = None) -> list[Row]:
             lo, hi = sorted((1.0, edge))
             fv = st.run(vkey, level).all_frequencies
             n = min(fb.size, fv.size)
+            r = fv[:n] / fb[:n]
             out.append(Row(
                 case=_CASE_BOUNDS,
                 quantity=f"{v.title} x{lam:.3f}: worst excess of f'_n/f_n beyond "
@@ -746,7 +780,8 @@ def rows(st: Studies | None = None) -> list[Row]:
                 reference=0.0, computed=_ordered_violation(fb, fv, lo, hi),
                 tolerance=_TOL_BOUND, kind="abs",
                 note=f"min-max theorem: the {what} form of one part scaled by {lam:.3f}; "
-                     f"tolerance = numerical accuracy of the frequencies ({_TOL_BOUND:g})"))
+                     f"computed ratios span [{r.min():.4f}, {r.max():.4f}]; tolerance = "
+                     f"numerical accuracy of the frequencies ({_TOL_BOUND:g})"))
     # --- first-order density sensitivity of the axial-family modes
     for vkey in ("hose_density", "pipe_density"):
         v = _BY_KEY[vkey]
@@ -760,16 +795,17 @@ def rows(st: Studies | None = None) -> list[Row]:
                     case=_CASE_RAYLEIGH,
                     quantity=f"{v.title} x{lam:.2f}: df/f of the {m.frequency:.1f} Hz {m.kind} mode",
                     reference=0.0, computed=st.change(vkey, level, i), tolerance=bound, kind="abs",
-                    note=f"Rayleigh: |df/f| <= |lam-1| s/2 to first order, s <= {s:.4f} (the "
-                         "mode's kinetic-energy share of axial wall + bending + torsion); x1.2 "
-                         "covers the second-order term of a 20 % change"))
+                    note=f"Rayleigh: |df/f| = |lam-1| s/2 to first order, s <= {s:.4f} (the "
+                         "mode's kinetic-energy share of axial wall + bending + torsion); the "
+                         "factor 1.2 covers the frozen-shape second order: "
+                         "(1 - 0.2 s)^-1/2 - 1 <= 1.2 (0.1 s) for s <= 1"))
     # --- Korteweg: the liquid mode and the pipe's modulus
     v = _BY_KEY["pipe_modulus"]
     m0 = system1()
-    a0 = _korteweg(m0)
+    a0 = _liquid_speed(m0)
     mL = st.base.modes[key.liquid]
     for level in LEVELS:
-        a1 = _korteweg(m0.replace(v.paths[0], st.run(v.key, level).values[v.paths[0]]))
+        a1 = _liquid_speed(m0.replace(v.paths[0], st.run(v.key, level).values[v.paths[0]]))
         dla = math.log(a1 / a0)
         dlf = math.log(st.run(v.key, level).tracked(key.liquid) / mL.frequency)
         out.append(Row(
@@ -784,16 +820,16 @@ def rows(st: Studies | None = None) -> list[Row]:
                  f"Korteweg dln a = {dla:+.4f}"))
     # --- trends: hose length
     v = _BY_KEY["hose_length"]
-    for level, sign, word in (("higher", -1.0, "lower"), ("lower", 1.0, "raise")):
+    for level, sign, word in (("higher", -1.0, "lowered"), ("lower", 1.0, "raised")):
         ch = [st.change(v.key, level, i) for i in key.axial]
         frac = sum(1 for c in ch if sign * c > 0) / len(ch)
         out.append(Row(
             case=_CASE_TRENDS,
             quantity=f"hose length x{_factor(st, v, level):.1f}: share of the {len(ch)} "
-                     f"axial-family modes whose frequency is {word}ed",
+                     f"axial-family modes whose frequency is {word}",
             reference=1.0, computed=frac, tolerance=0.0, kind="abs",
             note="the hose is the most compliant part of the liquid column (wave speed "
-                 f"{_hose_speed(m0):.0f} m/s vs {a0:.0f} m/s in the steel); changes "
+                 f"{_liquid_speed(m0, 'hose'):.0f} m/s vs {a0:.0f} m/s in the steel); changes "
                  + ", ".join(f"{100 * c:+.1f} %" for c in ch)))
     # --- the seed's Table 4
     e_run = {lvl: st.run("pipe_modulus", lvl) for lvl in LEVELS}
@@ -833,13 +869,485 @@ def rows(st: Studies | None = None) -> list[Row]:
     return out
 
 
-def _hose_speed(model: Model) -> float:
-    """Liquid wave speed in the hose from pipefsi's section coefficients [m/s]."""
-    from ..model import Pipe
-    hose = next(el for el in model.elements if isinstance(el, Pipe) and el.kind == "hose")
-    rho = model.fluid.density
-    sec = hose.section
-    # effective bulk modulus from the thin-wall hoop compliance (an estimate for the note)
-    d, e = 2 * sec.inner_radius, sec.thickness
-    K = model.fluid.bulk_modulus
-    return math.sqrt(K / rho / (1.0 + K * d / (sec.material.hoop * e)))
+# --------------------------------------------------------------------------- report
+
+def _fmt_value(path: str, value: float) -> str:
+    """A changed parameter in engineering units."""
+    key = path.split(".")[-1]
+    if key in ("youngs_modulus", "shear_modulus"):
+        return f"{value / 1e9:.3g} GPa"
+    if key == "density":
+        return f"{value:.0f} kg/m³"
+    if key in ("inner_diameter", "wall_thickness"):
+        return f"{value * 1e3:.3g} mm"
+    if key == "length":
+        return f"{value:.3g} m"
+    return f"{value:.4g}"
+
+
+def _values_text(run: Run) -> str:
+    return ", ".join(_fmt_value(p, x) for p, x in run.values.items())
+
+
+def _original_text(v: Variation) -> str:
+    m = system1()
+    return ", ".join(_fmt_value(p, _get(m, p)) for p in v.paths)
+
+
+def _db(h: np.ndarray, ref: float = 1.0) -> np.ndarray:
+    return 20.0 * np.log10(np.maximum(np.abs(h), 1e-300) / ref)
+
+
+def figure(st: Studies, v: Variation):
+    """FRF overlay of one study, like the seed's Figs 8-14.
+
+    Top: pressure at the cylinder end per unit piston volume flow there, dB
+    re ``z0``; bottom: lateral accelerance at the hose inlet, dB re
+    1 (m/s^2)/N.  Original, higher and lower value; triangles mark the
+    undamped frequency of the pipefsi mode compared in Table 5.
+    """
+    from ..plot import _plt
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True)
+    styles = (("k", "-", 1.4), ("tab:red", "--", 1.2), ("tab:blue", "-.", 1.2))
+    runs = (st.base, st.run(v.key, "higher"), st.run(v.key, "lower"))
+    i = _mode_for(st, v)
+    for (col, ls, lw), run, lab in zip(styles, runs, v.legend):
+        f, ha, hl = run.frf[v.f_max]
+        text = _original_text(v) if run is st.base else _values_text(run)
+        axes[0].plot(f, _db(ha, st.z0), color=col, ls=ls, lw=lw, label=f"{lab} ({text})")
+        axes[1].plot(f, _db(hl), color=col, ls=ls, lw=lw, label=f"{lab} ({text})")
+        fm = run.tracked(i)
+        ax = axes[0] if st.base.modes[i].family == "axial" else axes[1]
+        if math.isfinite(fm):
+            ax.plot([fm], [1.0], marker="v", color=col, ms=7, clip_on=False,
+                    transform=ax.get_xaxis_transform())
+    axes[0].set_ylabel(f"|p/q| at {AXIAL_RESPOND.split(':')[0]} [dB re {st.z0:.3g} Pa s/m³]")
+    axes[1].set_ylabel(f"|a_y/F_y| at {LATERAL_RESPOND.split(':')[0]} [dB re 1 m/s²/N]")
+    axes[1].set_xlabel("Frequency [Hz]")
+    axes[0].set_title(f"Effect of {v.title} (cf. seed Fig. {v.figure}); "
+                      f"▼ pipefsi mode of Table 5", fontsize=10)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(0, v.f_max)
+    axes[0].legend(fontsize=8, loc="lower right")
+    axes[0].text(0.01, 0.03, f"piston flow at {AXIAL_EXCITE.split(':')[0]} (axial system)",
+                 transform=axes[0].transAxes, fontsize=8)
+    axes[1].text(0.01, 0.03, f"lateral force at {LATERAL_EXCITE.split(':')[0]}",
+                 transform=axes[1].transAxes, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _pct(x: float, digits: int = 1) -> str:
+    return "—" if not math.isfinite(x) else f"{100 * x:+.{digits}f} %"
+
+
+def _table4(st: Studies) -> str:
+    e_hi, e_lo = st.run("pipe_modulus", "higher"), st.run("pipe_modulus", "lower")
+    ehi = e_hi.values["materials.steel.youngs_modulus"]
+    elo = e_lo.values["materials.steel.youngs_modulus"]
+    lines = ["**Seed, Table 4** (its f1…f10; change from 207 GPa in brackets):", "",
+             "| | " + " | ".join(f"f{j + 1}" for j in range(10)) + " |",
+             "|---|" + "---:|" * 10]
+    base = SEED_TABLE4[207e9]
+    for e in (250e9, 207e9, 160e9):
+        cells = [f"{x:g}" if e == 207e9 else f"{x:g} ({100 * (x / b - 1):+.1f} %)"
+                 for x, b in zip(SEED_TABLE4[e], base)]
+        lines.append(f"| E = {e / 1e9:g} GPa | " + " | ".join(cells) + " |")
+    lines += ["", f"**pipefsi** (undamped System 1, assumed geometry; every distinct natural "
+              f"frequency to {F_MAX:g} Hz, ×2 = a pair of equal bending frequencies of the round "
+              "line; each mode of the original model followed to the variants by its "
+              "mass-weighted MAC, given in brackets when below 0.99):", "",
+              f"| n | kind | E = {ehi / 1e9:g} GPa | E = 207 GPa | E = {elo / 1e9:g} GPa |",
+              "|---:|---|---:|---:|---:|"]
+    for i, m in enumerate(st.base.modes):
+        cells = []
+        for run in (e_hi, None, e_lo):
+            if run is None:
+                cells.append(f"{m.frequency:.1f}")
+                continue
+            f, mac = run.tracked(i), run.mac[i]
+            c = f"{f:.1f} ({100 * (f / m.frequency - 1):+.1f} %)" if math.isfinite(f) else "—"
+            if math.isfinite(mac) and round(mac, 2) < 0.99:
+                c += f" [MAC {mac:.2f}]"
+            cells.append(c)
+        mult = " ×2" if m.multiplicity == 2 else ""
+        lines.append(f"| {i + 1} | {m.kind}{mult} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _table5(st: Studies) -> str:
+    k = _keys(st)
+    mL, mB = st.base.modes[k.liquid], st.base.modes[k.near]
+    head = ("| property | seed: original | seed: higher (change) | seed: lower (change) | "
+            "pipefsi: higher value | pipefsi mode: higher (change) | pipefsi: lower value | "
+            "pipefsi mode: lower (change) |")
+    lines = [head, "|---|---:|---:|---:|---|---:|---|---:|"]
+    for v in VARIATIONS:
+        i = _mode_for(st, v)
+        m = st.base.modes[i]
+        cells = [f"{v.part} {v.title.replace(v.part + ' ', '')}", f"{v.seed_mode} Hz"]
+        for sf in (v.seed_higher, v.seed_lower):
+            cells.append(f"{sf} ({100 * (sf / v.seed_mode - 1):+.1f} %)")
+        for level in LEVELS:
+            run = st.run(v.key, level)
+            f = run.tracked(i)
+            mac = run.mac[i]
+            cells.append(_values_text(run))
+            c = f"{f:.1f} ({_pct(f / m.frequency - 1)})"
+            if math.isfinite(mac) and round(mac, 2) < 0.99:
+                c += f" [MAC {mac:.2f}]"
+            cells.append(c)
+        lines.append("| " + " | ".join(cells) + " |")
+    note = (f"Seed modes: 277.7 Hz for the hose properties, 163.8 Hz for the pipe properties; "
+            f"the seed prints the changes unsigned, here they are signed from its frequencies. "
+            f"pipefsi modes: the hose rows follow the **{mL.frequency:.1f} Hz {mL.kind} mode**, "
+            f"the pipe rows the **{mB.frequency:.1f} Hz {mB.kind} pair** "
+            f"(original: {_original_text(_BY_KEY['hose_length'])} hose, "
+            f"{_original_text(_BY_KEY['pipe_diameter'])} bore, "
+            f"{_original_text(_BY_KEY['pipe_thickness'])} wall).")
+    return "\n".join(lines) + "\n\n" + note
+
+
+def _axial_table(st: Studies) -> str:
+    """Every axial-family mode under every variation (the seed's 'axial system')."""
+    ax = st.axial_indices()
+    head = "| variation | " + " | ".join(
+        f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind}" for i in ax) + " |"
+    lines = [head, "|---|" + "---:|" * len(ax)]
+    for v in VARIATIONS:
+        for level in LEVELS:
+            run = st.run(v.key, level)
+            cells = [f"{run.tracked(i):.1f} ({_pct(st.change(v.key, level, i), 2)})" for i in ax]
+            lines.append(f"| {v.title}: {_values_text(run)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _changes(st: Studies, key: str, level: str, idx: Sequence[int]) -> list[float]:
+    return [st.change(key, level, i) for i in idx]
+
+
+def _list(st: Studies, key: str, level: str, idx: Sequence[int], unit: str = "%") -> str:
+    out = []
+    for i in idx:
+        f0 = st.base.modes[i].frequency
+        f1 = st.run(key, level).tracked(i)
+        if unit == "Hz":
+            out.append(f"{f0:.1f} → {f1:.1f} Hz ({f1 - f0:+.1f} Hz)")
+        else:
+            out.append(f"{f0:.1f} → {f1:.1f} Hz ({_pct(f1 / f0 - 1)})")
+    return "; ".join(out)
+
+
+def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
+    """(seed statement, pipefsi, verdict, why) for the point-by-point discussion."""
+    k = _keys(st)
+    ax = k.axial
+    bend = [i for i, m in enumerate(st.base.modes) if m.family == "lateral"]
+    mL, mB = st.base.modes[k.liquid], st.base.modes[k.near]
+    out = []
+
+    # 1. hose effects larger at middle/high frequency
+    d_hz = [st.run("hose_length", "higher").tracked(i) - st.base.modes[i].frequency for i in ax]
+    d_rel = _changes(st, "hose_length", "higher", ax)
+    grows = all(abs(b) >= abs(a) for a, b in zip(d_hz, d_hz[1:]))
+    out.append((
+        "Sec. 5.1, Figs 8–10: the hose's effects on the axial natural frequencies are more "
+        "obvious in the middle and high frequency ranges.",
+        f"Hose 20 % longer: {_list(st, 'hose_length', 'higher', ax, 'Hz')}; relative "
+        + ", ".join(_pct(x) for x in d_rel) + ".",
+        "agrees in Hz" if grows else "does not agree",
+        "The relative shift is about the same for every axial mode (the hose takes a similar "
+        "share of each liquid mode's compliance), so the shift in Hz grows with the frequency — "
+        "which is what an overlay on a linear frequency axis shows (Figs 8–10 to 1 kHz: the "
+        "peaks above 300 Hz move furthest)."))
+
+    # 2. longer hose -> lower frequencies
+    ch_all = _changes(st, "hose_length", "higher", range(len(st.base.modes)))
+    n_down = sum(1 for c in ch_all if c < 0)
+    r_hl = st.run("hose_length", "higher")
+    ups = [f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind} ({_pct(c, 2)}"
+           + (f", MAC {r_hl.mac[i]:.2f}" if r_hl.mac[i] < 0.9 else "") + ")"
+           for i, c in enumerate(ch_all) if not c < 0]
+    ax_down = all(c < 0 for c in _changes(st, "hose_length", "higher", ax))
+    ax_up = all(c > 0 for c in _changes(st, "hose_length", "lower", ax))
+    out.append((
+        "Fig. 8, Table 5: the longer the hose, the lower the system natural frequencies "
+        "(277.7 → 242.9 Hz longer, → 352.7 Hz shorter).",
+        f"Hose ×1.2: {_list(st, 'hose_length', 'higher', [k.liquid])}; ×0.8: "
+        f"{_list(st, 'hose_length', 'lower', [k.liquid])}. {n_down} of {len(ch_all)} modes "
+        f"to {F_MAX:g} Hz fall with the longer hose"
+        + (f"; not: {', '.join(ups)}" if ups else "") + ".",
+        "agrees" if ax_down and ax_up else "partly agrees",
+        "Every axial-family mode falls with a longer and rises with a shorter hose (rows "
+        "'trends'); a bending mode confined to a steel span barely notices the hose. The seed's "
+        f"+27 % for the shorter hose is {27.0 / (100 * st.change('hose_length', 'lower', k.liquid)):.1f}"
+        "× pipefsi's; its variation is not stated (pipefsi: ±20 %)."))
+
+    # 3. stiffer hose -> higher frequencies
+    v = _BY_KEY["hose_moduli"]
+    hi = st.change(v.key, "higher", k.liquid)
+    lo = st.change(v.key, "lower", k.liquid)
+    need_hi = (1 + v.seed_change[0] / 100) ** 2
+    need_lo = (1 - v.seed_change[1] / 100) ** 2
+    out.append((
+        "Fig. 9, Table 5: stiffer hoses raise the system natural frequencies "
+        "(277.7 → 371.6 Hz stiffer, +33.8 %; → 200.4 Hz softer, −27.8 %).",
+        f"Moduli ×1.2: {mL.frequency:.1f} Hz mode {_pct(hi)}; ×0.8: {_pct(lo)}. No ordered "
+        "frequency falls with stiffer hoses (rows 'variational bounds').",
+        "agrees in direction",
+        f"Stiffening one part can only raise every ordered frequency, by at most a factor "
+        f"√λ (min-max theorem). The seed's +33.8 % and −27.8 % therefore need the hose moduli "
+        f"changed by ×{need_hi:.2f} and ×{need_lo:.2f} at least — even if all of the mode's "
+        f"strain energy were in the hose; in pipefsi the hose wall holds a fraction of it "
+        f"(the liquid's own compressibility and the steel line hold the rest), hence "
+        f"{_pct(hi)} for ×1.2."))
+
+    # 4. hose density: no impact on the axial frequencies
+    dens = _changes(st, "hose_density", "higher", ax) + _changes(st, "hose_density", "lower", ax)
+    dens_lat = _changes(st, "hose_density", "higher", bend)
+    out.append((
+        "Fig. 10, Table 5: the hose density has almost no impact on the axial natural "
+        "frequencies (277.7 Hz unchanged).",
+        f"Hose density ±20 %: axial-family modes change by at most "
+        f"{100 * max(abs(x) for x in dens):.2f} % ({mL.frequency:.1f} Hz mode: "
+        f"{_pct(st.change('hose_density', 'higher', k.liquid), 3)}); the bending modes "
+        f"by up to {_pct(min(dens_lat))} (+20 %).",
+        "agrees",
+        "The hose wall's mass enters an axial mode only through the wall's axial motion "
+        "(Poisson coupling), a small share of its kinetic energy — the first-order Rayleigh "
+        "estimate of rows 'density, first order' bounds it; the seed's study is of the axial "
+        "system, and laterally the hose's mass does matter."))
+
+    # 5. length & moduli matter more than density
+    mx = {key: max(abs(x) for x in _changes(st, key, "higher", ax) + _changes(st, key, "lower", ax))
+          for key in ("hose_length", "hose_moduli", "hose_density")}
+    out.append((
+        "Sec. 5.1: the length and the elastic moduli of the hose have more impact on the "
+        "natural frequencies than its density.",
+        "Largest change of an axial-family mode (±20 %): length "
+        f"{100 * mx['hose_length']:.1f} %, moduli {100 * mx['hose_moduli']:.1f} %, density "
+        f"{100 * mx['hose_density']:.2f} %.",
+        "agrees" if mx["hose_density"] < min(mx["hose_length"], mx["hose_moduli"]) else
+        "does not agree",
+        "Length and moduli set the hose's share of the liquid column's compliance and travel "
+        "time; the density only its (small) axial wall inertia."))
+
+    # 6. bigger pipe diameter -> higher frequencies
+    v = _BY_KEY["pipe_diameter"]
+    up_b = sum(1 for c in _changes(st, v.key, "higher", bend) if c > 0)
+    ax_up_d = sum(1 for c in _changes(st, v.key, "higher", ax) if c > 0)
+    m0 = system1()
+    tube = next(s for s in m0.sections if s.name == "tube")
+    de0 = 2 * tube.inner_radius / tube.thickness
+    de1 = de0 * v.higher
+    out.append((
+        "Fig. 11, Table 5: a larger pipe inner diameter gives a stiffer system, so the natural "
+        "frequencies shift upwards (163.8 → 207.7 Hz bigger, but also → 170.3 Hz smaller).",
+        f"Bore ×1.2: the {mB.frequency:.1f} Hz bending pair {_pct(st.change(v.key, 'higher', k.near))}"
+        f", ×0.8: {_pct(st.change(v.key, 'lower', k.near))}; {up_b} of {len(bend)} lateral modes "
+        f"rise with the bigger bore; the axial family: {_list(st, v.key, 'higher', ax)}.",
+        ("agrees" if up_b == len(bend) and ax_up_d == len(ax) else
+         "partly agrees" if up_b or ax_up_d else "does not agree"),
+        "For bending the larger bore (same wall) raises EI (∝ D³ e) faster than the mass, so "
+        "the bending frequencies rise — as the seed says. The liquid modes do not follow: the "
+        f"thinner relative wall (D/e from {de0:.2f} to {de1:.2f}) lowers the liquid's wave "
+        "speed and the "
+        "larger area changes the line's impedance against the hose and the accumulator, so they "
+        "move both ways. The seed's Table 5 raises its 163.8 Hz mode for the bigger *and* the "
+        "smaller diameter, contrary to its own text; pipefsi's mode is monotonic. A change of "
+        "the mode followed (nearest peak) in the seed would explain it."))
+
+    # 7. thicker wall -> higher frequencies
+    v = _BY_KEY["pipe_thickness"]
+    ch = _changes(st, v.key, "higher", range(len(st.base.modes)))
+    n_up = sum(1 for c in ch if c > 0)
+    downs = [f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind} ({_pct(c)})"
+             for i, c in enumerate(ch) if c <= 0]
+    out.append((
+        "Fig. 12, Table 5: the thicker the pipe wall, the higher the natural frequencies "
+        "(163.8 → 185.9 Hz thicker, but also → 190.5 Hz thinner).",
+        f"Wall ×1.2: {n_up} of {len(ch)} modes rise, among them the {mB.frequency:.1f} Hz pair "
+        f"({_pct(st.change(v.key, 'higher', k.near))}; ×0.8: "
+        f"{_pct(st.change(v.key, 'lower', k.near))}) and the {mL.frequency:.1f} Hz liquid mode "
+        f"({_pct(st.change(v.key, 'higher', k.liquid))}); falling: {', '.join(downs)}.",
+        "partly agrees" if 0 < n_up < len(ch) else ("agrees" if n_up == len(ch) else
+                                                     "does not agree"),
+        "A thicker wall adds bending and hoop stiffness and wall mass in the same proportion; "
+        "modes whose stiffness is in the steel (bending of the spans, the liquid via the "
+        "Korteweg speed) rise, modes in which the steel is mostly mass on the hose, the clamps "
+        "or the accumulator fall. The seed's Table 5 (thinner wall +16.3 %) contradicts its own "
+        "text, like the diameter row."))
+
+    # 8. pipe modulus: f7, f8, f10 most, fluid-structure modes
+    v = _BY_KEY["pipe_modulus"]
+    ch = [(st.change(v.key, "higher", i), i) for i in range(len(st.base.modes))]
+    ch.sort(reverse=True)
+    top = ", ".join(f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind} ({_pct(c)})"
+                    for c, i in ch[:3])
+    liq = [i for i in ax if st.base.modes[i].kind == "liquid"]
+    wsh = _wall_compliance_share(system1())
+    t4 = (SEED_TABLE4[207e9], SEED_TABLE4[250e9], SEED_TABLE4[160e9])
+    out.append((
+        "Table 4, Fig. 13: the natural frequencies increase with the pipe's Young's modulus; the "
+        "major impact is on f7, f8, f10 (163.8, 253.5, 295.7 Hz: +6.0, +4.2, +4.9 % for 250 GPa), "
+        "because these are influenced by both fluid and structure — the modulus acts through "
+        "the Poisson coupling on the axial fluid dynamics.",
+        f"E = 250 GPa: no ordered frequency falls; largest rises {top}; the liquid modes "
+        + ", ".join(f"{st.base.modes[i].frequency:.1f} Hz {_pct(st.change(v.key, 'higher', i), 2)}"
+                    for i in liq)
+        + "; torsion unchanged (the shear modulus is held).",
+        "agrees on the rise, not on the reason",
+        "In a straight line the lateral motion does not couple to the liquid (no bends: no "
+        "junction coupling; Poisson coupling is axial), so the modes that feel E most are "
+        "bending modes of the steel spans (≈ √E when the steel dominates). The liquid modes "
+        f"feel E only through the Korteweg wave speed — the steel wall makes {100 * wsh:.1f} % "
+        f"of the liquid's compliance, so dln a/dln E = {wsh / 2:.3f} (row 'pipe modulus and "
+        "liquid mode'). The seed's own Table 4 agrees with this: its f9 = 277.7 Hz, the "
+        "hose-study mode that behaves like a liquid mode, changes only "
+        f"{_pct(t4[1][8] / t4[0][8] - 1)} / {_pct(t4[2][8] / t4[0][8] - 1)}, while its f7, "
+        "f8, f10 change like pipefsi's bending modes. pipefsi has no mode in which both fluid "
+        "and structure carry a large E-sensitive share in this straight line."))
+
+    # 9. pipe density: influence grows with frequency, low ones unchanged
+    v = _BY_KEY["pipe_density"]
+    dl = _changes(st, v.key, "higher", bend)
+    dax = _changes(st, v.key, "higher", ax)
+    out.append((
+        "Fig. 14: the influence of the pipe density increases with frequency, leaving the lower "
+        "frequencies unchanged (Table 5: 163.8 → 161.5 Hz higher, → 166.0 Hz lower).",
+        f"Steel density ×1.2: bending modes {_pct(max(dl))} … {_pct(min(dl))} "
+        f"({_list(st, v.key, 'higher', [bend[0], bend[-1]], 'Hz')}); axial family "
+        + ", ".join(_pct(x, 2) for x in dax) + "; the "
+        f"{mB.frequency:.1f} Hz pair {_pct(st.change(v.key, 'higher', k.near))} / "
+        f"{_pct(st.change(v.key, 'lower', k.near))}.",
+        "agrees in Hz, not in 'unchanged'",
+        f"The steel carries {100 * _steel_lateral_share(system1()):.0f} % of the tube's "
+        "lateral mass, so the bending modes shift by a "
+        "similar relative amount and the shift in Hz grows with frequency; the lowest modes "
+        "(bending at the hose, whose own mass dominates) move least, and the liquid modes "
+        "hardly at all (steel density enters them only through the axial wall motion). "
+        "The seed's ±1.4 % at 163.8 Hz is smaller than pipefsi's bending pair; its variation "
+        "is not stated."))
+    return out
+
+
+def report_section(img_dir: Path, *, studies_: Studies | None = None,
+                   link_dir: Path | None = None) -> str:
+    """The seed's parametric studies as a markdown section (writes the figures).
+
+    Parameters
+    ----------
+    img_dir : pathlib.Path
+        Directory for the figures ``fig08_hose_length.png`` … ``fig14_pipe_density.png``
+        (created if missing).
+    studies_ : Studies, optional
+        Precomputed studies (default :func:`studies`, computed once per process).
+    link_dir : pathlib.Path, optional
+        Directory of the markdown file, for relative image links (default
+        ``img_dir.parent``).
+
+    Returns
+    -------
+    str
+        Markdown: assumptions and method, Table 4 and Table 5 (seed next to
+        pipefsi), the axial modes under every variation, the figures and the
+        point-by-point discussion.
+    """
+    from pathlib import Path as _P
+    t0 = time.perf_counter()
+    st = studies() if studies_ is None else studies_
+    t1 = time.perf_counter()
+    img_dir = _P(img_dir)
+    img_dir.mkdir(parents=True, exist_ok=True)
+    link_dir = img_dir.parent if link_dir is None else _P(link_dir)
+    from ..plot import _plt
+    plt = _plt()
+    figs = []
+    for v in VARIATIONS:
+        fig = figure(st, v)
+        path = img_dir / f"fig{v.figure:02d}_{v.key}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        figs.append((v, os.path.relpath(path, link_dir).replace(os.sep, "/")))
+    t2 = time.perf_counter()
+    k = _keys(st)
+    mL, mB = st.base.modes[k.liquid], st.base.modes[k.near]
+    m0 = system1()
+    L = {el.name: m0.length(el.name) for el in m0.elements}
+    springs = [f"{nd.name} at {nd.position[0]:g} m" for nd in m0.nodes if nd.springs]
+    nfrf = sum(len(r.frf) for r in [st.base, *st.runs.values()]) * 2
+    md = [
+        "## The seed's parametric studies (System 1)",
+        "",
+        "Zhao, Zhang & Ji (2016), sec. 5, vary one property of the straight System 1 line at a "
+        "time and show the effect on the natural frequencies (Tables 4–5) and on a frequency "
+        "response in dB (Figs 8–14). The same studies with pipefsi, compared statement by "
+        "statement.",
+        "",
+        "**What is assumed.** The seed gives the materials (its Table 1), not the rig: its "
+        "Figure 3 is lost. pipefsi's System 1 (`examples/system1.toml`) assumes the line: "
+        f"steel {L['P1'] + L['P2']:g} m, hose {L['H']:g} m, steel {L['P3'] + L['P4']:g} m, the "
+        "cylinder end fixed and closed, clamps of 1e6 N/m (lateral) at "
+        f"{', '.join(springs)}, the accumulator (Table 1) at the far end with an assumed neck "
+        "(50 mm × 12 mm) and mean pressure (1 MPa), a hose loss factor of 0.1. The seed states "
+        "its variations only for the pipe modulus (Table 4: 250 and 160 GPa); for the other "
+        "properties pipefsi **assumes ±20 %** (the hose's two moduli, Young's and shear, "
+        "scaled together; a longer hose moves the downstream line, the steel lengths stay; a "
+        "bigger bore keeps the wall thickness). Any quantitative difference below can come "
+        "from these guesses; statements of direction and of which modes respond are what the "
+        "comparison can test.",
+        "",
+        "**Method.** Natural frequencies are those of the undamped model (loss factors and "
+        "viscosity set to zero; the damped ones differ by up to 3 %), to "
+        f"{F_MAX:g} Hz. Each mode of the original model is followed to each variant by the "
+        "largest mass-weighted MAC between the eigenspaces (bending pairs compared as planes) "
+        "times the overlap of the kinetic-energy shares, matched one-to-one; MACs below 0.99 "
+        "are shown. The seed's two Table 5 modes are identified by behaviour: its 277.7 Hz "
+        "hose-study mode is an axial mode that the hose moduli move and the hose density does "
+        f"not — in pipefsi the **{mL.frequency:.1f} Hz liquid mode** "
+        f"({100 * mL.share('axial_liquid'):.0f} % liquid kinetic energy; the seed measured "
+        "254 Hz); for its 163.8 Hz pipe-study mode, which the seed "
+        "calls fluid–structure coupled, the straight pipefsi line has no coupled counterpart, so "
+        f"the nearest mode, the **{mB.frequency:.1f} Hz bending pair**, is compared.",
+        "",
+        "**FRFs** (default damped model). The seed does not say what its Figs 8–14 show beyond "
+        "'magnitude (dB)' of the axial system; its mode shapes were computed with an input "
+        "pressure at the cylinder end. Peaks at the natural frequencies of the closed-end "
+        "system need a flow (piston) input, so the upper panels show the pressure at the "
+        f"cylinder end per unit piston volume flow (`{AXIAL_EXCITE}` → `{AXIAL_RESPOND}`), in dB "
+        f"re the steel line's characteristic impedance ρa/A = {st.z0:.3g} Pa s/m³; at a closed "
+        "end every axial mode has a pressure antinode, so all of them show. The lower panels add "
+        "what the pressure cannot show in a straight line — bending: the lateral accelerance at "
+        f"the hose inlet (`{LATERAL_EXCITE}` → `{LATERAL_RESPOND}`, a hammer test). Axes as in "
+        f"the seed: to 1 kHz for the hose, to 300 Hz for the pipe; {N_POINTS} frequencies per "
+        "curve, so the lightly damped steel-bending peaks are resolution-limited.",
+        "",
+        "### Table 4: pipe Young's modulus",
+        "",
+        _table4(st),
+        "",
+        "### Table 5: two modes",
+        "",
+        _table5(st),
+        "",
+        "All axial-family modes (the seed's 'axial system') under every variation:",
+        "",
+        _axial_table(st),
+        "",
+        "### Figures 8–14",
+        "",
+    ]
+    for v, link in figs:
+        md += [f"![Effect of {v.title} (seed Fig. {v.figure})]({link})", ""]
+    md += ["### Point by point", "",
+           "| seed | pipefsi | verdict | why |", "|---|---|---|---|"]
+    for s, p, verdict, why in _statements(st):
+        md.append(f"| {s} | {p} | **{verdict}** | {why} |")
+    md += ["",
+           f"Run time: {st.times['modes']:.0f} s for {1 + len(st.runs)} modal solves to "
+           f"{F_MAX:g} Hz with tracking, {st.times['frf']:.0f} s for {nfrf} FRFs of "
+           f"{N_POINTS} frequencies, {t2 - t1:.0f} s for the figures"
+           + (" (the studies were cached)" if t1 - t0 < 1 else "") + ".", ""]
+    return "\n".join(md)
