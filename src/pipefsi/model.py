@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
@@ -28,6 +27,21 @@ _POS_TOL = 1e-9  # m: positions closer than this coincide
 _POS_MAX = 1e7   # m: beyond any pipeline (and safe from overflow in lengths)
 
 
+class _DofMap(dict):
+    """A read-only mapping of degree of freedom -> value (picklable, unlike a
+    ``MappingProxyType``, so models travel to worker processes)."""
+
+    def _readonly(self, *args, **kwargs):
+        raise TypeError("node springs/dampers are read-only; use Model.replace or "
+                        "dataclasses.replace")
+
+    __setitem__ = __delitem__ = __ior__ = _readonly  # type: ignore[assignment]
+    clear = pop = popitem = setdefault = update = _readonly  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return (_DofMap, (dict(self),))
+
+
 def _dof_map(owner: str, key: str, values: Mapping[str, float] | None) -> Mapping[str, float]:
     out: dict[str, float] = {}
     for dof, v in dict(values or {}).items():
@@ -35,7 +49,7 @@ def _dof_map(owner: str, key: str, values: Mapping[str, float] | None) -> Mappin
             raise ModelError(f"{owner}: '{key}' has unknown degree of freedom {dof!r}; "
                              f"allowed: {', '.join(NODE_DOFS)}")
         out[dof] = _positive(owner, f"{key}.{dof}", v, allow_zero=True)
-    return MappingProxyType(out)
+    return _DofMap(out)
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,7 +14,7 @@
 from .calibration import CalibrationResult, calibrate, frf_peaks
 from .params import latin_hypercube_points, parse_values, path_kind, random_points
 from .sensitivity import sensitivities, sensitivity_table
-from .sweep import add_tracks, evaluate_point, sweep
+from .runner import add_tracks, evaluate_point, sweep
 from .tracking import mac, mac_vectors, track
 
 __all__ = ["sweep", "add_tracks", "evaluate_point", "mac", "mac_vectors", "track",

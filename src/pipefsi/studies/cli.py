@@ -1,14 +1,189 @@
-"""The ``pipefsi sweep``command (placeholder until implemented)."""
+"""The ``pipefsi sweep`` command (MODEL_FORMAT.md, "sweep")."""
 
 from __future__ import annotations
 
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from ..errors import ModelError
+
+__all__ = ["add_parser", "run"]
+
 
 def add_parser(sub) -> None:
-    """Register the subcommand (not yet available)."""
-    sub.add_parser("sweep", help="(not yet implemented)")
+    """Register ``pipefsi sweep``."""
+    s = sub.add_parser(
+        "sweep", help="natural frequencies or FRFs over a grid or sample of parameters",
+        description="Evaluate modes or FRFs for variants of a model. PATH is a dotted path "
+        "into the model file (materials.steel.youngs_modulus, sections.tube.wall_thickness, "
+        "nodes.C1.springs.uy, elements.V1.resistance, the derived elements.H.length); VALUES "
+        "is a:b:n or v1,v2,... with units allowed (\"0.3 m:0.9 m:7\"). Several --param make a "
+        "grid; --sampling random|lhs --samples N draws N points between each parameter's "
+        "bounds (low,high). With -o FILE.nc the sweep is saved as it goes; running the same "
+        "command again resumes it.")
+    s.add_argument("model")
+    s.add_argument("--param", action="append", required=True, metavar="PATH=VALUES")
+    s.add_argument("--analysis", choices=("modes", "frf"), default="modes")
+    s.add_argument("--fmax", required=True, help="upper frequency, Hz (or with unit)")
+    s.add_argument("--fmin", default="0", help="lower frequency, Hz (default 0)")
+    s.add_argument("--max-damping", type=float, default=0.5,
+                   help="modes of damped models: largest damping ratio (default 0.5)")
+    s.add_argument("--excite", metavar="NODE:DOF", help="frf: excitation")
+    s.add_argument("--respond", action="append", metavar="LOCATION", help="frf: response(s)")
+    s.add_argument("--points", type=int, default=500, help="frf: frequencies (default 500)")
+    s.add_argument("--sampling", choices=("grid", "random", "lhs"), default="grid")
+    s.add_argument("--samples", type=int, help="random/lhs: number of points")
+    s.add_argument("--seed", type=int, default=0, help="random/lhs: seed (default 0)")
+    s.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    s.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on an existing Dask cluster (tcp://host:port)")
+    s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
+    s.add_argument("-o", "--output", metavar="FILE.nc",
+                   help="save (and resume) the sweep in this netCDF file")
+    s.add_argument("--plot", metavar="FILE", help="frequencies vs the first parameter "
+                   "(modes) or FRF overlay (frf)")
+    s.add_argument("--force", action="store_true",
+                   help="overwrite an output file that holds something else")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class _Bar:
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.t0 = time.monotonic()
+        self.first = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.first is None:
+            self.first = done
+        el = time.monotonic() - self.t0
+        new = done - self.first
+        eta = el / new * (total - done) if new else math.nan
+        w = 30
+        fill = int(w * done / max(total, 1))
+        msg = f"\rpipefsi sweep [{'#' * fill}{'.' * (w - fill)}] {done}/{total} points"
+        if new and done < total:
+            msg += f", about {eta:.0f} s left"
+        sys.stderr.write(msg + ("\n" if done >= total else ""))
+        sys.stderr.flush()
+
+
+def _parse_param(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise ModelError(f"command line: --param {text!r}: expected PATH=VALUES "
+                         "(e.g. elements.H.length=0.4:0.8:5)")
+    path, vals = text.split("=", 1)
+    return path.strip(), vals.strip()
+
+
+def _points_json(ds) -> dict:
+    from .runner import _flat
+    grid = None if "point" in ds.dims else [d for d in ds["status"].dims]
+    if grid is None:
+        npt = ds.sizes["point"]
+        params = [c for c in ds.coords if ds[c].dims == ("point",) and c != "point"]
+        vals = [{p: float(ds[p].values[i]) for p in params} for i in range(npt)]
+    else:
+        mesh = np.meshgrid(*[ds[d].values for d in grid], indexing="ij")
+        vals = [{d: float(m.ravel()[i]) for d, m in zip(grid, mesh)}
+                for i in range(mesh[0].size)]
+    gmap = {d: None for d in grid} if grid else None
+    status = _flat(ds, "status", gmap).astype(str)
+    error = _flat(ds, "error", gmap).astype(str)
+    out = []
+    if "frequency" in ds and "mode" in ds["frequency"].dims:
+        f = _flat(ds, "frequency", gmap)
+        z = _flat(ds, "damping_ratio", gmap)
+        k = _flat(ds, "kind", gmap).astype(str)
+        n = _flat(ds, "n_modes", gmap)
+        for i, v in enumerate(vals):
+            m = max(int(n[i]), 0)
+            e = {"values": v, "status": str(status[i]),
+                 "frequencies_hz": f[i, :m].tolist(), "damping_ratios": z[i, :m].tolist(),
+                 "kinds": k[i, :m].tolist()}
+            if status[i] == "failed":
+                e["error"] = str(error[i])
+            out.append(e)
+    else:
+        names = [v for v in ds.data_vars if "frequency" in ds[v].dims]
+        for i, v in enumerate(vals):
+            e = {"values": v, "status": str(status[i]), "responses": {}}
+            for nm in names:
+                h = _flat(ds, nm, gmap)[i]
+                e["responses"][nm] = {"real": h.real.tolist(), "imag": h.imag.tolist()}
+            if status[i] == "failed":
+                e["error"] = str(error[i])
+            out.append(e)
+        return {"frequency_hz": ds["frequency"].values.tolist(), "points": out}
+    return {"points": out}
 
 
 def run(args) -> int:
-    """Run the subcommand."""
-    from ..errors import PipefsiError
-    raise PipefsiError("pipefsi sweep is not implemented yet")
+    """Run ``pipefsi sweep``; exit status 1 if some points failed."""
+    from ..cli import _freq
+    from ..io.modelfile import load
+    from .runner import sweep
+    fmax = _freq(args.fmax, "--fmax")
+    fmin = _freq(args.fmin, "--fmin")
+    params = dict(_parse_param(p) for p in args.param)
+    if len(params) != len(args.param):
+        raise ModelError("command line: --param: each PATH may be given once")
+    if args.workers is not None and args.workers < 1:
+        raise ModelError(f"command line: --workers must be >= 1, got {args.workers}")
+    if args.plot:
+        from pathlib import Path
+        if Path(args.plot).exists() and not args.force:
+            raise ModelError(f"{args.plot}: exists; not overwritten (use --force)")
+    model = load(args.model)
+    kw = {}
+    if args.analysis == "frf":
+        if not args.excite or not args.respond:
+            raise ModelError("command line: --analysis frf needs --excite and --respond")
+        if args.points < 1:
+            raise ModelError(f"command line: --points must be at least 1, got {args.points}")
+        kw = dict(frequencies=np.linspace(fmin, fmax, args.points), excite=args.excite,
+                  respond=args.respond)
+    ds = sweep(model, params, analysis=args.analysis, f_max=fmax, f_min=fmin,
+               max_damping_ratio=args.max_damping, sampling=args.sampling, n=args.samples,
+               seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+               output=args.output, overwrite=args.force,
+               progress=_Bar(not args.quiet and not args.json), **kw)
+    js = _points_json(ds)
+    if args.json:
+        print(json.dumps(js))
+    else:
+        print(f"{model.name or args.model}: {len(js['points'])} points, analysis "
+              f"{args.analysis}" + (f", output {args.output}" if args.output else ""))
+        for e in js["points"]:
+            vals = "  ".join(f"{k}={v:.6g}" for k, v in e["values"].items())
+            if e["status"] != "done":
+                print(f"  {vals}: FAILED: {e.get('error', '')}")
+            elif "frequencies_hz" in e:
+                fs = ", ".join(f"{f:.2f}" for f in e["frequencies_hz"][:12])
+                more = len(e["frequencies_hz"]) - 12
+                print(f"  {vals}: {len(e['frequencies_hz'])} modes [Hz]: {fs}"
+                      + (f", ... (+{more})" if more > 0 else ""))
+            else:
+                nm = next(iter(e["responses"]))
+                h = np.abs(np.array(e["responses"][nm]["real"]) +
+                           1j * np.array(e["responses"][nm]["imag"]))
+                print(f"  {vals}: max |{nm}| = {h.max():.4g}")
+    if args.plot:
+        from ..plot import save
+        from .plotting import frf_overlay, tracks
+        fig = tracks(ds) if args.analysis == "modes" and "tracked_frequency" in ds \
+            else frf_overlay(ds) if args.analysis == "frf" else None
+        if fig is not None:
+            save(fig, args.plot)
+    failed = [e for e in js["points"] if e["status"] == "failed"]
+    if failed:
+        print(f"pipefsi sweep: {len(failed)} of {len(js['points'])} points failed (their errors "
+              "are in the result); the others are complete", file=sys.stderr)
+        return 1
+    return 0

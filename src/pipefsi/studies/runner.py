@@ -163,6 +163,7 @@ def _build(points, grid, kinds, spec, results, attrs) -> xr.Dataset:
     if spec["analysis"] == "modes":
         width = max([len(r["frequency"]) for r in results.values() if r["status"] == "done"],
                     default=0)
+        width = max(width, 1)   # netCDF-3 reads a dimension of length 0 as unlimited
         nsh = max([r["shape"].shape[1] for r in results.values()
                    if r["status"] == "done" and r["shape"].size], default=0)
         f = np.full((npt, width), np.nan)
@@ -264,9 +265,9 @@ def _read_back(ds: xr.Dataset, grid, spec) -> dict[int, dict]:
 
 def _write(ds: xr.Dataset, path: Path) -> None:
     from ..io.results import save_dataset
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
     try:
-        save_dataset(ds, tmp, overwrite=True) if path.suffix == ".nc" else None
+        save_dataset(ds, tmp, overwrite=True)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -299,7 +300,7 @@ def add_tracks(ds: xr.Dataset, dim: str | None = None, *, min_mac: float = 0.5) 
     S = sh.values.reshape((-1, n_dim, f.sizes["mode"], sh.sizes["mac_dof"]))
     K = kd.values.reshape((-1, n_dim, f.sizes["mode"]))
     ids = [track(list(F[g]), list(S[g]), min_mac=min_mac) for g in range(F.shape[0])]
-    width = max([int(i.max()) + 1 for i in ids if i.size], default=0)
+    width = max([int(i.max()) + 1 for i in ids if i.size] + [1])   # no 0-length dims
     tf = np.full((F.shape[0], n_dim, width), np.nan)
     tk = np.full((F.shape[0], width), "", dtype=object)
     for g, idg in enumerate(ids):

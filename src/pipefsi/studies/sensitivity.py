@@ -14,7 +14,9 @@ and ``y^H G = 0`` annihilate their derivatives, so the scaled system can be
 differentiated as it is.  ``G_omega`` is the derivative of an entire
 function, taken on a small circle (4 points, error ``O(r^4)``);
 ``G_p`` is a central difference of the assembled matrices at the
-eigenvalue (error ``O(h^2)``, ``h = 1e-5 |p|``), which needs no new
+eigenvalue (error ``O(h^2)``, ``h = 1e-5 |p|``; one-sided of second order
+at a parameter that cannot go below its value, e.g. a spring at 0), which
+needs no new
 eigenvalue solution: one factorisation per mode and two assemblies per
 parameter.  Tests compare with finite differences of re-solved
 frequencies.
@@ -106,15 +108,21 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     p0 = np.array([current_value(model, p) for p in params])
     units = [SI_UNITS[path_kind(p)] for p in params]
 
-    # systems at p -/+ h, the same stations as the base system
-    pairs = []
+    # difference stencils of G_p: central, or one-sided (second order) where
+    # p - h is not allowed (a spring at 0, say); same stations as the base
+    stencils = []
     for path, v in zip(params, p0):
-        h = rel_step * (abs(v) if v != 0 else 1.0)
+        h0 = rel_step * (abs(v) if v != 0 else 1.0)
         for fac in (1.0, 1.7, 0.6):          # a piece count may jump at one step: try another
-            lo = _system_like(model, system, path, v - fac * h)
-            hi = _system_like(model, system, path, v + fac * h)
-            if lo is not None and hi is not None:
-                pairs.append((lo, hi, 2 * fac * h))
+            h = fac * h0
+            try:
+                terms = [(-0.5 / h, v - h), (0.5 / h, v + h)]
+                systems = [_system_like(model, system, path, x) for _, x in terms]
+            except ModelError:
+                terms = [(-1.5 / h, v), (2.0 / h, v + h), (-0.5 / h, v + 2 * h)]
+                systems = [_system_like(model, system, path, x) for _, x in terms]
+            if all(sy is not None for sy in systems):
+                stencils.append([(wgt, sy) for (wgt, _), sy in zip(terms, systems)])
                 break
         else:
             raise SolverError(f"sensitivities: parameter '{path}' changes the discretisation at "
@@ -130,8 +138,8 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
         data = system.values(lam + r * circle)
         Gw = sum(system.matrix(None, data[i]) * np.conj(circle[i]) for i in range(4)) / (4 * r)
         A = Y.conj().T @ (Gw @ X)                               # k x k
-        for j, (lo, hi, step) in enumerate(pairs):
-            Gp = (hi.matrix(lam) - lo.matrix(lam)) / step
+        for j, stencil in enumerate(stencils):
+            Gp = sum(wgt * sy.matrix(lam) for wgt, sy in stencil)
             B = Y.conj().T @ (Gp @ X)
             try:
                 d = np.linalg.eigvals(-np.linalg.solve(A, B))
