@@ -12,12 +12,15 @@ from .errors import ModelError, PipefsiError, SolverError
 from .materials import Fluid, Material, Section
 from .model import Hose, Model, Node, Pipe
 from .timedomain import transient
-from . import io, plot  # noqa: E402  (pf.io.load, pf.plot.frf)
+from .studies import calibrate, sensitivities, sweep
+from . import io, plot, studies  # noqa: E402  (pf.io.load, pf.plot.frf, pf.studies)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
     "natural_frequencies", "mode_shapes", "frequency_response", "is_damped", "transient",
+    "sweep", "sensitivities", "calibrate",
     "PipefsiError", "ModelError", "SolverError", "__version__", "io", "plot",
+    "studies",
 ]
