@@ -59,7 +59,8 @@ COUNT = "modes in the band: none missed, none extra (reference roots found compl
 # error of about 7 % in an assumed span moves them by about 15 %: SEED_TOL is
 # the accuracy a model of an unknown geometry can be asked for, no more.
 SEED_TOL = 0.15
-SEED_NOTE = ("VALIDATION WITH ASSUMED GEOMETRY: nearest computed mode, assigned by proximity; "
+SEED_NOTE = ("VALIDATION WITH ASSUMED GEOMETRY: nearest computed mode, assigned by proximity "
+             "(one mode may serve two values); "
              "15 % ~ a 7 % error in an assumed span (f ~ 1/L^2). Weak: 15 % around the computed "
              "modes covers {coverage} % of 20-300 Hz, a plausibility check, not a proof")
 
@@ -183,11 +184,12 @@ class Outcome:
     summary: dict = field(default_factory=dict)
     seconds: float = 0.0
     figure: str | None = None
+    markdown: str | None = None
 
     def light(self) -> "Outcome":
         """A copy without the bulky ``data`` (models, datasets): what a worker
         process sends back."""
-        return Outcome(self.rows, {}, self.summary, self.seconds, self.figure)
+        return Outcome(self.rows, {}, self.summary, self.seconds, self.figure, self.markdown)
 
 
 @dataclass(frozen=True)
@@ -214,6 +216,9 @@ class Case:
         Part of the default (fast) subset.
     description : str
         What is checked and why the model equals the reference (markdown).
+    section : callable or None
+        ``section(img_dir) -> str``: extra markdown for the report, which may
+        write figures into ``img_dir`` (run in the process that ran the case).
     """
 
     name: str
@@ -225,6 +230,7 @@ class Case:
     plot: Callable | None = None
     fast: bool = True
     description: str = ""
+    section: Callable | None = None
 
     def load(self) -> dict:
         """The case's models, loaded: ``{file name: Model}``."""
@@ -254,7 +260,14 @@ def run_case(case: Case, img_dir: Path | None = None) -> Outcome:
                            0.0, "abs", "the case did not run")])
     else:
         if img_dir is not None:
-            out.figure = render_figure(case, out, Path(img_dir))
+            if case.plot is not None or case.models:
+                out.figure = render_figure(case, out, Path(img_dir))
+            if case.section is not None:
+                try:
+                    out.markdown = case.section(Path(img_dir))
+                except Exception as exc:  # noqa: BLE001 - the report states it
+                    out.markdown = (f"(The section of this case could not be generated: "
+                                    f"{type(exc).__name__}: {exc}.)")
     out.seconds = time.perf_counter() - t0
     return out
 
@@ -272,7 +285,6 @@ def render_figure(case: Case, out: Outcome, img_dir: Path) -> str:
     axes = axes[:, 0]
     if top:
         case.plot(axes[0], out, out.data.get("models", {}))
-        axes[0].set_title(axes[0].get_title() or case.title, fontsize="small")
         fig.suptitle(case.title, fontsize="medium")
     _error_panel(axes[-1], out.rows)
     fig.tight_layout()
@@ -414,29 +426,38 @@ def _plot_shapes(ax, model, ds, kinds, comp, ylabel, n, refs=None):
     ax.legend(fontsize="x-small", loc="best")
 
 
-def _plot_frf(ax, model, excite, respond, f, refs=(), computed=(), points=None, label=None):
+def _plot_frf(ax, model, excite, respond, f, refs=(), computed=(), points=None, label=None,
+              normalise=False, color="tab:blue"):
     """|H| in dB with the reference frequencies (dashed) and computed natural
-    frequencies (ticks at the top) marked; optional reference points."""
+    frequencies (ticks at the top) marked; optional reference points (their
+    frequencies are added to the grid, so the curve passes through them).
+    ``normalise``: dB re the largest value of this response."""
     import pipefsi as pf
+    f = np.asarray(f, dtype=float)
+    if points is not None:
+        f = np.union1d(f, points[0])
     H = pf.frequency_response(model, f, excite, respond)
     h = np.abs(H[respond].values)
     db = 20 * np.log10(np.maximum(h, 1e-300))
-    ax.plot(f, db, color="tab:blue",
-            label=label or f"{respond} per unit {excite} [{H[respond].attrs['units']}]")
+    shift = db.max() if normalise else 0.0
+    db = db - shift
+    unit = "dB re max" if normalise else H[respond].attrs["units"]
+    ax.plot(f, db, color=color, label=label or f"{respond} per unit {excite} [{unit}]")
     for i, fr in enumerate(refs):
         ax.axvline(fr, color="tab:red", ls="--", lw=0.8, label="reference frequency" if i == 0 else None)
     # antiresonances of a lossless model dip without bound: show 140 dB
-    ax.set_ylim(max(db.min(), db.max() - 140) - 5, db.max() + 10)
+    lo, hi = ax.get_ylim() if ax.lines[:-1] else (np.inf, -np.inf)
+    ax.set_ylim(min(lo, max(db.min(), db.max() - 140) - 5), max(hi, db.max() + 10))
     if len(computed):
         y = ax.get_ylim()[1]
-        ax.plot(computed, np.full(len(computed), y), "v", color="k", ms=4,
+        ax.plot(computed, np.full(len(computed), y), "v", color="k", ms=4, clip_on=False,
                 label="pipefsi natural frequency")
     if points is not None:
         fp, hp = points
-        ax.plot(fp, 20 * np.log10(np.abs(hp)), "o", mfc="none", color="tab:red",
+        ax.plot(fp, 20 * np.log10(np.abs(hp)) - shift, "o", mfc="none", color="tab:red",
                 label="reference response (30 digits)")
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("magnitude [dB]")
+    ax.set_ylabel("magnitude [dB]" if not normalise else "magnitude [dB re max]")
     ax.legend(fontsize="x-small", loc="best")
 
 
@@ -839,6 +860,8 @@ def _plot_network(ax, out, models):
     f = np.linspace(d["f_max"] / 600, d["f_max"], 1500)
     _plot_frf(ax, _one(models), d["excite"], d["respond"], f, np.unique(np.round(d["ref"], 9)),
               _sel(d["ds"]))
+    ax.set_title("modes with P = 0 at the junction (hidden by the admittance sum) are not "
+                 "excited from this end", fontsize="small")
 
 
 ORIFICE_MAX_ZETA = 0.3      # natural_frequencies searches damping ratios up to this
@@ -885,7 +908,10 @@ def _seed(case):
     def run(models):
         m = _one(models)
         f_max = 310.0
-        ds = _modes(m, f_max)
+        # modes damped beyond 0.2 would show no peak to compare with (the
+        # computed ones are below 0.06; the default 0.5 finds the same modes
+        # at twice the cost)
+        ds = _modes(m, f_max, max_damping_ratio=0.2)
         f = np.unique(np.round(_sel(ds), 6))          # distinct frequencies
         # how weak is a nearest-mode check? the share of the band that lies
         # within SEED_TOL of some computed frequency
@@ -907,12 +933,14 @@ def _seed(case):
                                 "pipefsi with an assumed geometry: informative, not gating; "
                                 + note.split(": ", 1)[1],
                                 status="check" if what == "measured" else "info"))
+        n_pairs = int(np.sum(np.bincount(np.asarray(ds["multiplet"].values).astype(int)) == 2))
         rows.append(Row(case, "distinct natural frequencies up to 300 Hz (seed simulated: "
                         f"{len(table['simulated'])})", float(len(table["simulated"])),
                         float(np.sum(f <= 300.0)), 0.0, "abs",
-                        "KNOWN LIMITATION of the assumed geometry: symmetric round line and "
-                        "clamps give x/y pairs and extra modes the rig did not show; reported, "
-                        "not tested", status="known limitation"))
+                        "KNOWN LIMITATION of the assumed geometry: the model has more modes in "
+                        "the band than the seed lists (the seed does not say which it lists); "
+                        f"{n_pairs} of them are double (x/y pairs of a symmetric line); "
+                        "reported, not tested", status="known limitation"))
         worst = max((abs(r.error) for r in rows if r.quantity.startswith("measured")), default=0)
         return Outcome(rows, {"ds": ds, "table": table},
                        summary={"coverage": cover, "worst_measured": worst,
@@ -924,13 +952,17 @@ def _plot_seed(ax, out, models):
     m = _one(models)
     d = out.data
     f = np.linspace(1.0, 310.0, 1200)
-    _plot_frf(ax, m, "C2:fy", "ACC:p", f, (), _sel(d["ds"]))
+    # C2 is on the steel line after the hose, along x in both systems
+    _plot_frf(ax, m, "C2:fx", "ACC:p", f, (), (), normalise=True, color="tab:blue",
+              label="ACC:p per unit C2:fx (axial, liquid)")
+    _plot_frf(ax, m, "C2:fz", "H1:uz", f, (), _sel(d["ds"]), normalise=True,
+              color="tab:purple", label="H1:uz per unit C2:fz (bending)")
     for i, fm in enumerate(d["table"]["measured"]):
         ax.axvline(fm, color="k", ls="--", lw=0.8, label="seed: measured" if i == 0 else None)
     for i, fs in enumerate(d["table"]["simulated"]):
-        ax.axvline(fs, color="tab:green", ls=":", lw=1.0, label="seed: simulated" if i == 0 else None)
-    ax.legend(fontsize="x-small", loc="lower left")
-    ax.set_title("accumulator pressure per unit lateral force at clamp C2 (assumed geometry)",
+        ax.axvline(fs, color="tab:green", ls=":", lw=1.2, label="seed: simulated" if i == 0 else None)
+    ax.legend(fontsize="x-small", loc="lower left", ncol=2)
+    ax.set_title("pipefsi FRFs (assumed geometry, damped) with the seed's frequencies marked",
                  fontsize="small")
 
 
@@ -1061,11 +1093,16 @@ def _seed_studies_case() -> Case | None:
     def run(models):
         mod = importlib.import_module(f"{__package__}.seed_studies")
         return Outcome(list(mod.rows()))
+
+    def section(img_dir):
+        mod = importlib.import_module(f"{__package__}.seed_studies")
+        img_dir.mkdir(parents=True, exist_ok=True)
+        return mod.report_section(img_dir)
     return Case(SEED_STUDIES, "The seed's parametric studies (Tables 4-5, Figures 8-14)",
                 "validation", "Zhao, Zhang & Ji 2016, Tables 4-5 and Figures 8-14; "
                 "PHYSICS.md sec. 9", (), run, None, False,
                 "Trends of the seed's parameter studies with the assumed System 1 model "
-                "(pipefsi.verify.seed_studies).")
+                "(pipefsi.verify.seed_studies).", section)
 
 
 def all_cases() -> list[Case]:

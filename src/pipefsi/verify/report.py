@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..errors import PipefsiError
-from .cases import SEED_STUDIES, Case, Outcome, Row, run_case
+from .cases import RTOL_EXACT, SEED_STUDIES, Case, Outcome, Row, run_case
 
 __all__ = ["HEADER", "IMG_SUBDIR", "REPORT_NAME", "run_cases", "table", "summary_line",
            "write_report", "check_writable"]
@@ -139,9 +139,9 @@ KNOWN_DISCREPANCIES = """\
 Found while building these cases (each is visible in the case named):
 
 * **FDLL200** (`fdll200`): VALIDATION.md sec. 1 writes the characteristic equation as
-  `tan(wL/c) = r`; the correct one is `tan^2(wL/c) = r^2`, two families
-  `kL = atan r + n pi` and `kL = pi - atan r + n pi`. The first frequency (157.93981 Hz) is
-  the same; `tan = r` misses every second mode.
+  `tan(wL/c) = r` but lists two families, `kL = atan r + n pi` and `kL = pi - atan r + n pi`;
+  the second solves `tan = -r`. The equation is `tan^2(wL/c) = r^2`; the first frequency
+  (157.93981 Hz) is the same, `tan = r` alone misses every second mode.
 * **Shell reference** (`code_aster_shell`): VALIDATION.md sec. 4 labels the 415.756 Hz column
   "clamped-free"; in code_aster V2.02.153 it is simply supported-free ("SF"). A clamped-free
   beam of this pipe is near 98.5 Hz.
@@ -231,8 +231,8 @@ def _seed_discussion(cases: Sequence[Case], outs: Sequence[Outcome]) -> str:
             f"({s['n_distinct']} distinct frequencies). Every measured frequency has a computed "
             f"one within {100 * s['worst_measured']:.1f} % (tolerance 15 %). But 15 % around the "
             f"computed frequencies covers {100 * s['coverage']:.0f} % of 20-300 Hz, so this "
-            "nearest-mode check could hardly fail: it shows that the assumed model has modes "
-            "where the rig had them, not that it has the rig's modes.")
+            "nearest-mode check could hardly fail: it says little more than that the assumed "
+            "model has a similar density of modes in the band.")
         if info_fail:
             lines.append(
                 "  The seed's own *simulated* values that no computed mode matches within 15 %: "
@@ -254,6 +254,15 @@ def _seed_discussion(cases: Sequence[Case], outs: Sequence[Outcome]) -> str:
               "verification cases above show that pipefsi solves the model it is given to "
               "~1e-14.", ""]
     return "\n".join(lines)
+
+
+def _exact_note(rows: Sequence[Row]) -> str:
+    exact = [abs(r.error) for r in rows
+             if r.tolerance == RTOL_EXACT and r.status == "check" and math.isfinite(r.error)]
+    if not exact:
+        return ""
+    return (f"; in this run the {len(exact)} rows with tolerance 1e-8 have errors up to "
+            f"{max(exact):.1e}")
 
 
 def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], *,
@@ -302,7 +311,7 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
             "`pipefsi.verify.references` (closed forms, 30-digit transfer matrices; no code "
             "shared with the solver) or from the published source. Tolerances are justified "
             "in the notes; 1e-8 where the model is exactly the reference (the solver aims at "
-            "~1e-9 and shows ~1e-14 here; modelling errors show at >= 1e-6).", "",
+            f"~1e-9; modelling errors show at >= 1e-6){_exact_note(rows)}.", "",
             f"**Summary**: {summary_line(rows, len(cases))}", "",
             f"{n_ver} verification and {len(cases) - n_ver} validation cases:", "",
             "| case | kind | source | rows | result |", "|---|---|---|---:|---|"]
@@ -311,7 +320,7 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
                     f"{len(o.rows)} | {_case_verdict(o.rows)} |")
     text += ["", "## Known discrepancies in the shared documents", "", KNOWN_DISCREPANCIES]
     for kind, heading in (("verification", "Verification cases"), ("validation", "Validation cases")):
-        sel = [(c, o) for c, o in zip(cases, outs) if c.kind == kind]
+        sel = [(c, o) for c, o in zip(cases, outs) if c.kind == kind and c.name != SEED_STUDIES]
         if not sel:
             continue
         text += [f"## {heading}", ""]
@@ -320,7 +329,18 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
     disc = _seed_discussion(cases, outs)
     if disc:
         text.append(disc)
-    if not any(c.name == SEED_STUDIES for c in cases):
+    studies = [(c, o) for c, o in zip(cases, outs) if c.name == SEED_STUDIES]
+    if studies:
+        (c, o), = studies
+        # its own markdown starts at level 2; its rows follow
+        text += [f'<a id="{_anchor(c.name)}"></a>', ""]
+        if o.markdown:
+            text += [o.markdown.rstrip("\n"), ""]
+        else:
+            text += ["## The seed's parametric studies", ""]
+        text += ["### Rows of `pipefsi verify` for the parametric studies", "",
+                 _rows_md(o.rows), ""]
+    else:
         from .cases import _seed_studies_case
         text += ["## The seed's parametric studies", "",
                  ("Not part of this run (`pipefsi verify --all` includes them)."
@@ -342,14 +362,8 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
 def _case_section(c: Case, o: Outcome, out_dir: Path, img_dir: Path) -> list[str]:
     from .cases import model_path
     text = [f"### {c.name}", "", f"**{c.title}** ({c.kind}).", "", f"Source: {c.source}.", ""]
-    if c.name == SEED_STUDIES:
-        try:
-            import importlib
-            mod = importlib.import_module(f"{__package__}.seed_studies")
-            text += [mod.report_section(img_dir).rstrip("\n"), ""]
-        except Exception as exc:  # noqa: BLE001 - the report states it
-            text += [f"(The seed-studies section could not be generated: "
-                     f"{type(exc).__name__}: {exc}.)", ""]
+    if o.markdown:
+        text += [o.markdown.rstrip("\n"), ""]
     if c.models:
         files = ", ".join(f"[`{m}`]({_link(model_path(m), out_dir)})" for m in c.models)
         text += [f"Model file{'s' if len(c.models) > 1 else ''}: {files}.", ""]
