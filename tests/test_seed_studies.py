@@ -196,7 +196,7 @@ def full():
 def test_rows_checks_pass(full):
     rows = ss.rows(full)
     checks = [r for r in rows if r.status == "check"]
-    info = [r for r in rows if r.status == "known limitation"]
+    info = [r for r in rows if r.status == "info"]
     assert len(checks) >= 20 and len(info) >= 14
     bad = [(r.quantity, r.computed, r.tolerance) for r in checks if not r.passed]
     assert not bad
@@ -219,10 +219,11 @@ def test_tracking_of_the_table5_modes(full):
 
 @pytest.mark.slow
 def test_report_section(full, tmp_path):
-    md = ss.report_section(tmp_path / "img", studies_=full, link_dir=tmp_path)
-    pngs = sorted(p.name for p in (tmp_path / "img").glob("*.png"))
+    img = tmp_path / "img" / "validation"          # where `pipefsi verify --report` puts them
+    md = ss.report_section(img, studies_=full)
+    pngs = sorted(p.name for p in img.glob("*.png"))
     assert pngs == sorted(f"fig{v.figure:02d}_{v.key}.png" for v in ss.VARIATIONS)
     for v in ss.VARIATIONS:
-        assert f"](img/fig{v.figure:02d}_{v.key}.png)" in md
+        assert f"](img/validation/fig{v.figure:02d}_{v.key}.png)" in md
     assert "### Table 4" in md and "### Table 5" in md and "### Point by point" in md
     assert md.count("| **") >= 9                        # one verdict per seed statement

@@ -15,8 +15,8 @@ statement, and provides
   the point-by-point discussion;
 * :func:`rows` — rows for ``pipefsi verify``: checks that follow from physics
   (variational bounds, first-order energy estimates, Korteweg wave speed,
-  signs of trends) and, as ``status='known limitation'``, the comparisons
-  with the seed's numbers (informative: the geometry is assumed).
+  signs of trends) and, as ``status='info'``, the comparisons with the
+  seed's numbers (informative: the geometry is assumed).
 
 Method
 ------
@@ -755,8 +755,10 @@ def rows(st: Studies | None = None) -> list[Row]:
     * *trends*: the hose is the most compliant part of the liquid column, so
       a longer hose lowers, a shorter one raises every axial-family mode.
 
-    ``status='known limitation'`` rows compare with the seed's numbers: the
-    rig's geometry is assumed, so they inform and neither pass nor fail.
+    ``status='info'`` rows compare with the seed's numbers (its Tables 4 and
+    5): the rig's geometry and the seed's variations are not known, so they
+    are shown as pass or FAIL against a tolerance that would count as
+    agreement, but do not gate the run.
     """
     st = studies() if st is None else st
     out: list[Row] = []
@@ -848,7 +850,7 @@ def rows(st: Studies | None = None) -> list[Row]:
                          f"df/f, seed f{j + 1} ({SEED_TABLE4[207e9][j]} Hz) vs pipefsi "
                          f"{m.frequency:.1f} Hz {m.kind}",
                 reference=ref, computed=st.change("pipe_modulus", lvl, i), tolerance=0.01,
-                kind="abs", status="known limitation",
+                kind="abs", status="info",
                 note=f"seed f{j + 1} = {what}; geometry assumed, so the comparison informs "
                      "(1 percentage point would count as agreement)"))
     # --- the seed's Table 5
@@ -862,7 +864,7 @@ def rows(st: Studies | None = None) -> list[Row]:
                 quantity=f"{v.title} {level} (pipefsi x{_factor(st, v, level):.3f}): df/f, seed "
                          f"{v.seed_mode} Hz vs pipefsi {m.frequency:.1f} Hz {m.kind}",
                 reference=seed_f / v.seed_mode - 1.0, computed=st.change(v.key, level, i),
-                tolerance=0.02, kind="abs", status="known limitation",
+                tolerance=0.02, kind="abs", status="info",
                 note="the seed does not state its variation (pipefsi assumes the factor shown) "
                      "nor its geometry: only the sign is comparable; 2 percentage points "
                      "would count as agreement"))
@@ -1246,7 +1248,8 @@ def report_section(img_dir: Path, *, studies_: Studies | None = None,
         Precomputed studies (default :func:`studies`, computed once per process).
     link_dir : pathlib.Path, optional
         Directory of the markdown file, for relative image links (default
-        ``img_dir.parent``).
+        ``img_dir.parent.parent``: ``pipefsi verify --report`` writes the
+        figures to ``REPORT_DIR/img/validation``).
 
     Returns
     -------
@@ -1261,7 +1264,7 @@ def report_section(img_dir: Path, *, studies_: Studies | None = None,
     t1 = time.perf_counter()
     img_dir = _P(img_dir)
     img_dir.mkdir(parents=True, exist_ok=True)
-    link_dir = img_dir.parent if link_dir is None else _P(link_dir)
+    link_dir = img_dir.parent.parent if link_dir is None else _P(link_dir)
     from ..plot import _plt
     plt = _plt()
     figs = []
