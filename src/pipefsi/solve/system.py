@@ -345,6 +345,25 @@ class GlobalSystem:
             data = self.values(np.array([omega]))[0]
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.size, self.size))
 
+    def local_piece_transfers(self, omega: np.ndarray, reverse: bool = False):
+        """Scaled *local* transfer matrices of one piece, ``D^-1 T(h) D``.
+
+        Returns ``(T, T_rev or None, index)``: per line group the arrays
+        ``(n, n_h, 14, 14)`` and, per element name, ``(group, length index, Q)``
+        with ``Q`` the 14x14 local -> global rotation (the global transfer is
+        ``Q T Q^T``; ``D`` commutes with ``Q``).
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        Ts, Trs, index = [], [], {}
+        for gi, g in enumerate(self._line_groups):
+            res = field_matrices(g.props, omega, g.h, reverse=reverse)
+            T, Tr = res if reverse else (res, None)
+            Ts.append(T * g.ratio)
+            Trs.append(Tr * g.ratio if reverse else None)
+            for m, c in zip(g.meshes, g.combo):
+                index[m.name] = (gi, int(g.c_h[c]), m.Q)
+        return Ts, Trs, index
+
     def piece_transfers(self, omega: np.ndarray, reverse: bool = False):
         """Scaled global transfer matrices of one piece of every line element.
 
