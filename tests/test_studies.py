@@ -251,6 +251,19 @@ def test_sensitivity_closed_form_liquid_and_bending(column):
     np.testing.assert_allclose(d[~liq], 0.0, atol=1e-8 / (2 * L))
 
 
+def test_sensitivity_scaling_laws(column):
+    # G follows E (no shear modulus given), so every structural frequency
+    # scales as sqrt(E): elasticity 1/2; the decoupled liquid mode does not
+    # feel E. f = c / 2L gives the elasticity -P2/L = -0.6 to the length of P2.
+    ds = pf.natural_frequencies(column, F_MAX)
+    s = sensitivities(column, ds, ["materials.steel.youngs_modulus", "elements.P2.length"])
+    el = s["elasticity"].values
+    liq = ds["kind"].values == "liquid"
+    np.testing.assert_allclose(el[~liq, 0], 0.5, rtol=1e-7)    # difference error 1e-10
+    np.testing.assert_allclose(el[liq, 0], 0.0, atol=1e-7)
+    np.testing.assert_allclose(el[liq, 1], -0.6, rtol=1e-7)
+
+
 @pytest.mark.parametrize("path", ["materials.steel.youngs_modulus", "elements.P2.length",
                                   "nodes.M.springs.uy", "materials.steel.density"])
 def test_sensitivity_against_finite_differences(column, path):
@@ -373,6 +386,29 @@ def test_cli_sweep_json_contract_and_resume(tmp_path, capsys):
         assert len(p["damping_ratios"]) == len(p["frequencies_hz"])
     assert main(args) == 0                     # resumes: complete, nothing to do
     assert json.loads(capsys.readouterr().out) == js
+
+
+def test_cli_sensitivity_and_calibrate(tmp_path, capsys):
+    assert main(["sensitivity", str(COLUMN), "--param", "sections.tube.wave_speed",
+                 "--fmax", "700", "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    i = js["kinds"].index("liquid")
+    assert js["dfrequency_dp"][i][0] == pytest.approx(1 / (2 * L), rel=1e-8)
+    assert main(["sensitivity", str(COLUMN), "--param", "sections.tube.nope", "--fmax",
+                 "700"]) == 2
+    assert "nope" in capsys.readouterr().err
+    # calibrate the wave speed to the liquid mode measured at 480 Hz: c = 960 m/s
+    out = tmp_path / "fitted.toml"
+    assert main(["calibrate", str(COLUMN), "--param", "sections.tube.wave_speed=800,1300",
+                 "--measured", "480", "--modes", "5", "--fmax", "700", "--json",
+                 "-o", str(out)]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert js["values"]["sections.tube.wave_speed"] == pytest.approx(960.0, rel=1e-7)
+    fitted = pf.io.load(out)
+    assert fitted.sections[0].wave_speed == pytest.approx(960.0, rel=1e-7)
+    assert main(["calibrate", str(COLUMN), "--param", "sections.tube.wave_speed=800,1300",
+                 "--measured", "480", "-o", str(out)]) == 2          # exists: not replaced
+    assert "exists" in capsys.readouterr().err
 
 
 def test_cli_sweep_errors(tmp_path, capsys):

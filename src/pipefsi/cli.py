@@ -9,6 +9,7 @@ exit status 2 and one line on stderr; ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -73,23 +74,24 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
         s.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
-    for name in _PLUGINS:
-        _plugin(name).add_parser(sub)
+    for module in dict.fromkeys(_PLUGINS.values()):   # each module once, in order
+        importlib.import_module(module).add_parser(sub)
     return p
 
 
 # Commands that live in their own modules.  Each module has
-# ``add_parser(subparsers)`` (adds its subcommand, with the helpers of this
-# module: ``_Parser`` is already the parser class) and ``run(args) -> int``.
+# ``add_parser(subparsers)`` (adds its subcommands; ``_Parser`` is already the
+# parser class) and ``run(args) -> int`` (dispatching on ``args.command``).
 _PLUGINS = {
     "sweep": "pipefsi.studies.cli",
+    "sensitivity": "pipefsi.studies.cli",
+    "calibrate": "pipefsi.studies.cli",
     "verify": "pipefsi.verify.cli",
     "transient": "pipefsi.timedomain.cli",
 }
 
 
 def _plugin(command: str):
-    import importlib
     return importlib.import_module(_PLUGINS[command])
 
 

@@ -125,7 +125,8 @@ def calibrate(model: Model, params: Mapping[str, tuple[float, float]],
               measured: Sequence[float], *, f_max: float | None = None,
               modes: Sequence[int] | None = None, weights: Sequence[float] | None = None,
               x0: Mapping[str, float] | None = None, max_evaluations: int = 30,
-              tolerance: float = 1e-8, verbose: bool = False) -> CalibrationResult:
+              tolerance: float = 1e-8, max_damping_ratio: float = 0.5,
+              verbose: bool = False) -> CalibrationResult:
     """Fit parameters (with bounds) to measured natural frequencies.
 
     Parameters
@@ -148,6 +149,8 @@ def calibrate(model: Model, params: Mapping[str, tuple[float, float]],
         Starting values (default: the model's values, clipped to the bounds).
     max_evaluations : int
         Model evaluations allowed to the optimiser.
+    max_damping_ratio : float
+        Passed to :func:`~pipefsi.natural_frequencies` (damped models).
 
     Returns
     -------
@@ -183,7 +186,7 @@ def calibrate(model: Model, params: Mapping[str, tuple[float, float]],
         m = model
         for p, v in zip(paths, pv):
             m = m.replace(p, float(v))
-        return m, natural_frequencies(m, fmax)
+        return m, natural_frequencies(m, fmax, max_damping_ratio=max_damping_ratio)
 
     # the modes the measurements belong to, identified on the starting model
     m0, ds0 = solve(start)

@@ -50,6 +50,38 @@ def add_parser(sub) -> None:
                    help="overwrite an output file that holds something else")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    t = sub.add_parser(
+        "sensitivity", help="d f / d p of every mode in a band, for chosen parameters",
+        description="Sensitivities of the natural frequencies to model parameters (adjoint "
+        "perturbation of the global system, no re-solution): a table of the elasticities "
+        "(p/f) df/dp, i.e. the % change of each frequency per % change of each parameter.")
+    t.add_argument("model")
+    t.add_argument("--param", action="append", required=True, metavar="PATH")
+    t.add_argument("--fmax", required=True)
+    t.add_argument("--fmin", default="0")
+    t.add_argument("--max-damping", type=float, default=0.5)
+    t.add_argument("--json", action="store_true")
+    t.add_argument("-o", "--output", metavar="FILE", help="save (.nc, .json)")
+    t.add_argument("--force", action="store_true")
+
+    c = sub.add_parser(
+        "calibrate", help="fit parameters to measured natural frequencies",
+        description="Least-squares fit of parameters (PATH=LOW,HIGH bounds, units allowed) "
+        "to measured natural frequencies; each measured value belongs to the nearest distinct "
+        "frequency of the starting model, or to the mode numbers given by --modes, and is "
+        "followed by its shape (MAC) as the parameters move.")
+    c.add_argument("model")
+    c.add_argument("--param", action="append", required=True, metavar="PATH=LOW,HIGH")
+    c.add_argument("--measured", required=True, metavar="F1,F2,...",
+                   help="measured natural frequencies, Hz")
+    c.add_argument("--modes", metavar="N1,N2,...", help="mode numbers of the starting model")
+    c.add_argument("--fmax", help="band searched (default 1.25 x the largest measured)")
+    c.add_argument("--max-damping", type=float, default=0.5)
+    c.add_argument("--max-evaluations", type=int, default=30)
+    c.add_argument("--json", action="store_true")
+    c.add_argument("-o", "--output", metavar="FILE.toml", help="save the fitted model")
+    c.add_argument("--force", action="store_true")
+
 
 class _Bar:
     def __init__(self, enabled: bool) -> None:
@@ -125,7 +157,97 @@ def _points_json(ds) -> dict:
 
 
 def run(args) -> int:
-    """Run ``pipefsi sweep``; exit status 1 if some points failed."""
+    """Run ``pipefsi sweep | sensitivity | calibrate``."""
+    if args.command == "sensitivity":
+        return _run_sensitivity(args)
+    if args.command == "calibrate":
+        return _run_calibrate(args)
+    return _run_sweep(args)
+
+
+def _run_sensitivity(args) -> int:
+    from ..analysis import natural_frequencies
+    from ..cli import _freq
+    from ..io.modelfile import load
+    from .sensitivity import sensitivities, sensitivity_table
+    from .params import path_kind
+    fmax = _freq(args.fmax, "--fmax")
+    fmin = _freq(args.fmin, "--fmin")
+    for p in args.param:
+        path_kind(p)
+    if args.output:
+        from pathlib import Path
+        if Path(args.output).suffix not in (".nc", ".json"):
+            raise ModelError(f"{args.output}: save sensitivities as .nc or .json")
+        if Path(args.output).exists() and not args.force:
+            raise ModelError(f"{args.output}: exists; not overwritten (use --force)")
+    model = load(args.model)
+    ds = natural_frequencies(model, fmax, fmin, max_damping_ratio=args.max_damping)
+    s = sensitivities(model, ds, args.param)
+    if args.json:
+        print(json.dumps({"frequencies_hz": s["frequency"].values.tolist(),
+                          "kinds": [str(k) for k in s["kind"].values],
+                          "parameters": list(args.param),
+                          "values": s["value"].values.tolist(),
+                          "dfrequency_dp": s["dfrequency"].values.tolist(),
+                          "elasticity": s["elasticity"].values.tolist()}))
+    else:
+        print(f"{model.name or args.model}: sensitivities of {s.sizes['mode']} modes in "
+              f"[{fmin:g}, {fmax:g}] Hz")
+        for p, v, u in zip(args.param, s["value"].values, s["units"].values):
+            print(f"  {p} = {v:.6g} {u}")
+        print(sensitivity_table(s))
+    if args.output:
+        from ..io.results import save_dataset
+        save_dataset(s, args.output, overwrite=args.force)
+    return 0
+
+
+def _run_calibrate(args) -> int:
+    from pathlib import Path
+    from ..cli import _freq
+    from ..io.modelfile import load, save
+    from .calibration import calibrate
+    from .params import parse_values, path_kind
+    bounds = {}
+    for text in args.param:
+        path, vals = _parse_param(text)
+        v = parse_values(vals, path_kind(path), f"command line: --param {path}")
+        if v.size != 2:
+            raise ModelError(f"command line: --param {text!r}: expected PATH=LOW,HIGH")
+        bounds[path] = (float(v[0]), float(v[1]))
+    meas = parse_values(args.measured, "frequency", "command line: --measured")
+    modes = None
+    if args.modes:
+        try:
+            modes = [int(x) for x in args.modes.split(",")]
+        except ValueError:
+            raise ModelError(f"command line: --modes {args.modes!r}: expected integers "
+                             "N1,N2,...") from None
+    fmax = _freq(args.fmax, "--fmax") if args.fmax else None
+    if args.output and Path(args.output).exists() and not args.force:
+        raise ModelError(f"{args.output}: exists; not overwritten (use --force)")
+    model = load(args.model)
+    res = calibrate(model, bounds, meas, f_max=fmax, modes=modes,
+                    max_damping_ratio=args.max_damping, max_evaluations=args.max_evaluations)
+    if args.json:
+        print(json.dumps({"values": res.values, "std_error": res.std_error,
+                          "initial": res.initial, "measured_hz": res.measured.tolist(),
+                          "fitted_hz": res.fitted.tolist(),
+                          "initial_hz": res.initial_fitted.tolist(),
+                          "modes": [int(m) for m in res.matched_mode],
+                          "mac": res.mac.tolist(), "success": res.success,
+                          "evaluations": res.n_evaluations}))
+    else:
+        print(res.table())
+    if args.output:
+        save(res.model, args.output, overwrite=args.force)
+        print(f"fitted model: {args.output}", file=sys.stderr)
+    return 0 if res.success else 1
+
+
+def _run_sweep(args) -> int:
+    """``pipefsi sweep``; exit status 1 if some points failed."""
     from ..cli import _freq
     from ..io.modelfile import load
     from .runner import sweep

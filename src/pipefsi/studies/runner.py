@@ -66,7 +66,8 @@ def _spec(analysis, f_max, f_min, max_damping_ratio, frequencies, excite, respon
                      respond=[str(r) for r in respond])
 
 
-def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping) -> dict:
+def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping,
+                   variant: Callable | None = None) -> dict:
     """One point of a sweep: the variant's analysis, or the error it raised.
 
     Returns a dict with ``status`` (``"done"`` or ``"failed"``), ``error``
@@ -76,9 +77,14 @@ def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping) -> 
     """
     from ..analysis import frequency_response, natural_frequencies
     try:
-        m = model
-        for path, v in values.items():
-            m = m.replace(path, float(v))
+        if variant is not None:
+            m = variant(model, dict(values))
+            if not isinstance(m, Model):
+                raise ModelError("sweep: the variant function must return a pipefsi.Model")
+        else:
+            m = model
+            for path, v in values.items():
+                m = m.replace(path, float(v))
         if spec["analysis"] == "modes":
             ds = natural_frequencies(m, spec["f_max"], spec["f_min"],
                                      max_damping_ratio=spec["max_damping_ratio"])
@@ -100,11 +106,16 @@ def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping) -> 
 
 
 # ---------------------------------------------------------------- points
-def _points(model, params, sampling, n, seed):
+def _points(model, params, sampling, n, seed, free_names=False):
     if not params:
         raise ModelError("sweep: give at least one parameter")
     kinds = {}
     for path in params:
+        if free_names:            # a variant function interprets the names: plain numbers
+            if any(isinstance(v, str) for v in params.values()):
+                raise ModelError("sweep: with a variant function, give values as numbers")
+            kinds[path] = "dimensionless"
+            continue
         kinds[path] = path_kind(path)
         try:                                                 # the path exists in this model
             model.replace(path, _probe_value(model, path))
@@ -377,7 +388,8 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
           workers: int | None = None, scheduler=None, output: str | Path | None = None,
           overwrite: bool = False, checkpoint_s: float = 10.0,
           progress: Callable[[int, int], None] | None = None,
-          mac_points: int = 3, track_modes: bool = True) -> xr.Dataset:
+          mac_points: int = 3, track_modes: bool = True,
+          variant: Callable[[Model, dict], Model] | None = None) -> xr.Dataset:
     """Evaluate an analysis over many variants of ``model``.
 
     Parameters
@@ -410,6 +422,12 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         tracking).
     track_modes : bool
         Add mode tracks by MAC (:func:`add_tracks`) to a modes sweep.
+    variant : callable(model, values) -> Model, optional
+        Builds each variant instead of ``model.replace(path, value)`` per
+        parameter, for design variables that are not one model value (a
+        clamp moved along a line changes two lengths).  ``params`` names
+        are then free and their values plain numbers; with worker processes
+        the function must be importable (defined at module level).
 
     Returns
     -------
@@ -424,9 +442,12 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         raise ModelError("sweep: model must be a pipefsi.Model")
     spec = _spec(analysis, f_max, f_min, max_damping_ratio, frequencies, excite, respond,
                  mac_points)
-    points, grid, kinds = _points(model, dict(params), sampling, n, seed)
+    points, grid, kinds = _points(model, dict(params), sampling, n, seed, variant is not None)
     from ..io.modelfile import to_dict
+    vname = None if variant is None else f"{getattr(variant, '__module__', '')}." \
+        f"{getattr(variant, '__qualname__', repr(variant))}"
     ident = json.dumps({"model": to_dict(model), "spec": spec, "sampling": sampling,
+                        "variant": vname,
                         "points": points}, sort_keys=True, default=str)
     digest = hashlib.sha256(ident.encode()).hexdigest()
     attrs = {"model": model.name, "analysis": spec["analysis"], "sampling": sampling,
@@ -464,14 +485,14 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
     try:
         if scheduler is None and (workers <= 1 or len(todo) <= 1):
             for i in todo:
-                results[i] = evaluate_point(model, points[i], spec)
+                results[i] = evaluate_point(model, points[i], spec, variant)
                 if progress:
                     progress(len(results), total)
                 flush()
         elif todo:
             submit, completed, close = _executor(workers, scheduler)
             try:
-                futs = {submit(model, points[i], spec): i for i in todo}
+                futs = {submit(model, points[i], spec, variant): i for i in todo}
                 for fut in completed(list(futs)):
                     i = futs[fut]
                     try:
