@@ -28,8 +28,11 @@ overlays use the default (damped) model.  Modes are tracked from the
 original model to each variant by a similarity of their eigenspaces (see
 :func:`similarity`), matched one-to-one (Hungarian assignment).
 
-Cost: 15 modal solves to 300 Hz and 32 FRFs on 600 frequencies, about a
-minute on the 2-core development machine; results are cached per process.
+Cost: 15 modal solves to 300 Hz (with mode shapes for the tracking) and 32
+FRFs on 600 frequencies.  Measured on the 2-core development machine while
+other jobs shared it: ``pipefsi verify --case seed_studies`` took 101 s wall,
+37 s CPU; the modal solves are ~85 % of it.  Results are cached per process
+(:func:`studies`), so :func:`rows` and :func:`report_section` compute once.
 """
 
 from __future__ import annotations
@@ -1216,20 +1219,26 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     v = _BY_KEY["pipe_density"]
     dl = _changes(st, v.key, "higher", bend)
     dax = _changes(st, v.key, "higher", ax)
+    half = len(bend) // 2
+    lo_b, hi_b = dl[:half], dl[half:]
+    f_split = st.base.modes[bend[half]].frequency
     out.append((
         "Fig. 14: the influence of the pipe density increases with frequency, leaving the lower "
         "frequencies unchanged (Table 5: 163.8 → 161.5 Hz higher, → 166.0 Hz lower).",
-        f"Steel density ×1.2: bending modes {_pct(max(dl))} … {_pct(min(dl))} "
+        f"Steel density ×1.2: lateral modes below {f_split:.0f} Hz {_pct(max(lo_b))} … "
+        f"{_pct(min(lo_b))}, from {f_split:.0f} Hz {_pct(max(hi_b))} … {_pct(min(hi_b))} "
         f"({_list(st, v.key, 'higher', [bend[0], bend[-1]], 'Hz')}); axial family "
         + ", ".join(_pct(x, 2) for x in dax) + "; the "
         f"{mB.frequency:.1f} Hz pair {_pct(st.change(v.key, 'higher', k.near))} / "
         f"{_pct(st.change(v.key, 'lower', k.near))}.",
-        "agrees in Hz, not in 'unchanged'",
+        ("agrees, except 'unchanged'" if min(hi_b) < min(lo_b) else
+         "agrees in Hz, not in 'unchanged'"),
         f"The steel carries {100 * _steel_lateral_share(system1()):.0f} % of the tube's "
-        "lateral mass, so the bending modes shift by a "
-        "similar relative amount and the shift in Hz grows with frequency; the lowest modes "
-        "(bending at the hose, whose own mass dominates) move least, and the liquid modes "
-        "hardly at all (steel density enters them only through the axial wall motion). "
+        "lateral mass: the bending modes shift by a few per cent each, so the shift in Hz "
+        "grows with frequency, and the higher ones, confined to the steel spans, shift most "
+        "also in relative terms; the lowest modes bend the hose, whose own mass and "
+        "compliance matter, and the liquid modes hardly move (steel density enters them only "
+        "through the axial wall motion). No mode is unchanged, though. "
         "The seed's ±1.4 % at 163.8 Hz is smaller than pipefsi's bending pair; its variation "
         "is not stated."))
     return out
