@@ -81,6 +81,10 @@ def run(outdir: Path | str = HERE.parent / "docs" / "img") -> dict:
               f"sigma = {ds.attrs['sigma_per_s']:.4g} 1/s, {r['seconds']:.1f} s")
     exact = _exact(out)
     _figure(out, exact, outdir / "transient_water_hammer.png")
+    if exact:
+        for valve in out:
+            out[valve]["plateau_errors"] = {k: v for k, v in exact[valve].items()
+                                            if k not in ("sol", "z_wall")}
     return out
 
 
@@ -119,7 +123,7 @@ def _exact(out: dict) -> dict | None:
 def _figure(out: dict, exact: dict | None, path: Path):
     from pipefsi.plot import _plt, save
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     for j, (valve, r) in enumerate(out.items()):
         ds, ws = r["ds"], r["speeds"]
         t = ds.time.values
@@ -134,13 +138,14 @@ def _figure(out: dict, exact: dict | None, path: Path):
         J = rf * ws["cF"] * V0 / 1e6
         for lv in (J, -J):
             ax.axhline(lv, color="tab:blue", lw=0.5, ls=":")
-        ax.text(1.0, J * 1.02, f"Joukowsky rho cF V0 = {J:.4f} MPa", fontsize=7, color="tab:blue",
-                va="bottom")
+        ax.text(0.99, 0.98, f"dotted: Joukowsky +-rho cF V0 = +-{J:.4f} MPa", fontsize=7,
+                color="tab:blue", va="top", ha="right", transform=ax.transAxes)
         for n in range(1, int(T_MAX * ws["cF"] / (2 * L)) + 1):
             ax.axvline(2e3 * n * L / ws["cF"], color="0.8", lw=0.5, zorder=0)
         ax.set_title(f"{valve} valve: pressure at the valve", fontsize="medium")
         ax.set_ylabel("pressure [MPa]")
-        ax.legend(fontsize=7, loc="lower left")
+        ax.set_ylim(-2.4, 1.9)             # room for the legend below the curves
+        ax.legend(fontsize=7, loc="lower center", ncol=2)
         name = WALL_VELOCITY[valve]
         ax = axes[1, j]
         ax.plot(1e3 * t, 1e3 * ds[name].values, color="tab:green", lw=1.0, label="pipefsi, FSI")
@@ -154,7 +159,9 @@ def _figure(out: dict, exact: dict | None, path: Path):
         ax.set_title(f"{valve} valve: axial wall velocity at {where}; grid: 2L/cS", fontsize="medium")
         ax.set_ylabel("wall velocity [mm/s]")
         ax.set_xlabel("time [ms]")
-        ax.legend(fontsize=7, loc="lower left")
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo - 0.45 * (hi - lo), hi)
+        ax.legend(fontsize=7, loc="lower center", ncol=3)
     fig.suptitle(f"Delft Problem A, instantaneous closure, V0 = {V0} m/s "
                  f"(vertical lines in the top row: multiples of 2L/cF = "
                  f"{2e3 * ws['L'] / ws['cF']:.2f} ms)", fontsize="medium")

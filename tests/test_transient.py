@@ -34,12 +34,13 @@ import scipy.signal as ss
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import pipefsi as pf  # noqa: E402
-from oracles.moc import DELFT_A, WaveFrontSolution  # noqa: E402
-from pipefsi.cli import main  # noqa: E402
-from pipefsi.io.results import load_dataset  # noqa: E402
-from pipefsi.timedomain import Signal, choose_parameters, parse_signal  # noqa: E402
-from pipefsi.timedomain.response import contour_response  # noqa: E402
+from oracles.moc import DELFT_A, WaveFrontSolution
+
+import pipefsi as pf
+from pipefsi.cli import main
+from pipefsi.io.results import load_dataset
+from pipefsi.timedomain import Signal, choose_parameters, parse_signal
+from pipefsi.timedomain.response import contour_response
 
 EX = Path(__file__).resolve().parents[1] / "examples"
 ANCHORED = EX / "delft_a_anchored.toml"
@@ -53,8 +54,9 @@ MARGIN = 5                                 # samples kept away from each front
 # largest |v| (wall velocity).  The issue asks for 0.5 %; 1e-3 is tighter so
 # that a 0.1 % error in a wave speed or a level is caught.  Budget: aliasing
 # e^{-sigma T} = 1e-6 (error target) times max|p|/J < 2; Lanczos ringing at
-# >= 5 dt from a front, averaged over a plateau, measured <= 7e-5
-# (docs/transient.md); 1e-3 keeps a 10x margin over the measurement.
+# >= 5 dt from a front, averaged over a plateau: measured <= 1.0e-4 for the
+# pressures and 3.7e-4 for the mid-pipe wall velocity of the anchored case
+# (short plateaus between precursor fronts; docs/transient.md).
 RTOL_PLATEAU = 1e-3
 
 
@@ -168,7 +170,7 @@ def test_problem_a_poisson_coupling_against_exact_wave_fronts(valve):
         ref = sol.state(z, t)[:, col]
         scale = scale or float(np.abs(ref).max())
         errs = _plateau_errors(t, ds[name].values, sol.jump_times(z),
-                               lambda tm: sol.state(z, [tm])[0, col], scale, TMAX)
+                               lambda tm, z=z, col=col: sol.state(z, [tm])[0, col], scale, TMAX)
         assert errs.size >= 12 and errs.max() < RTOL_PLATEAU, (name, errs.max(), errs.size)
     # the FSI is visible: the first valve-pressure plateau differs from the
     # classical Joukowsky level by far more than the tolerance
@@ -266,7 +268,7 @@ def test_causality_and_time_invariance():
     t0 -- the response is smooth, so the window adds no ringing.  Linearity
     and time invariance: a table of two delayed ramps equals the sum of the
     responses to one ramp, shifted by the delays (whole samples) and scaled."""
-    model, k, c, M = _sdof(0.05)
+    model, *_ = _sdof(0.05)
     ramp = (np.array([0.0, 0.004]), np.array([0.0, 1.0]))
     y1 = pf.transient(model, "B:fx", ramp, "B:ux", t_max=T_SDOF, dt=DT_SDOF)["B:ux"].values
     t0, t1 = 0.1, 0.15                                  # 500 and 750 samples
@@ -281,6 +283,29 @@ def test_causality_and_time_invariance():
     assert np.abs(y2[t < t0]).max() < 2e-6 * scale
     # aliasing of both responses (1e-6 each, their images differ) -> 1e-5
     assert np.abs(y2 - expect).max() < 1e-5 * scale
+
+
+def test_causality_damped_network_and_hysteretic_flag():
+    """The seed's System 1 example (steel, hose, accumulator, laminar wall
+    friction), with the hose loss factor set to 0: a force that starts at
+    t0 = 50 ms leaves the accumulator pressure and the hose displacement at
+    rest before t0 - 10 dt, to 1e-4 of their peaks (aliasing 1e-6; measured
+    7e-6 and 7e-7).  The Womersley friction is causal (meromorphic, poles
+    only at Im omega > 0).  With the loss factor the model is flagged:
+    constant loss factors are not causal (docs/transient.md: 0.4 % and 2.7 %
+    precursors)."""
+    model = pf.io.load(EX / "system1.toml")
+    causal = model.replace("materials.rubber.loss_factor", 0.0)
+    t0, dt = 0.05, 1e-4
+    sig = (np.array([0.0, t0, t0 + 2e-4]), np.array([0.0, 0.0, 1.0]))
+    ds = pf.transient(causal, "C2:fx", sig, ["ACC:p", "H@0.3:ux"], t_max=0.2, dt=dt)
+    assert ds.attrs["hysteretic_damping"] == 0
+    before = ds.time.values < t0 - 10 * dt
+    for r in ("ACC:p", "H@0.3:ux"):
+        y = ds[r].values
+        assert np.abs(y[before]).max() < 1e-4 * np.abs(y).max(), (r, np.abs(y[before]).max())
+    ds = pf.transient(model, "C2:fx", "step", "ACC:p", t_max=0.01, dt=1e-3)
+    assert ds.attrs["hysteretic_damping"] == 1
 
 
 def test_flow_step_into_closed_line_staircase():
@@ -408,6 +433,8 @@ def test_parse_signal_and_errors(tmp_path):
         pf.transient(model, "B:fx", "step", "B:ux", t_max=0.1, dt=0.2)
     with pytest.raises(pf.ModelError, match="restrained"):
         pf.transient(model, "B:fy", "step", "B:ux", t_max=0.1, dt=1e-3)
+    with pytest.raises(pf.ModelError, match="unknown element"):
+        pf.transient(model, "B:fx", "step", ["B:ux", "Q@0.1:p"], t_max=0.1, dt=1e-3)
     with pytest.raises(pf.ModelError, match="window"):
         pf.transient(model, "B:fx", "step", "B:ux", t_max=0.1, dt=1e-3, window="kaiser")
 
@@ -508,3 +535,6 @@ def test_water_hammer_example(tmp_path, capsys):
     assert "Joukowsky" in text and "1.02471 MPa" in text
     for valve in ("anchored", "free"):
         assert res[valve]["ds"].attrs["n_freq"] == 2049
+        errs = res[valve]["plateau_errors"]
+        assert set(errs) == {"B:p", water_hammer.WALL_VELOCITY[valve]}
+        assert max(errs.values()) < RTOL_PLATEAU, errs

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AxialPipe", "DELFT_A", "WaveFrontSolution"]
+__all__ = ["DELFT_A", "AxialPipe", "WaveFrontSolution"]
 
 
 @dataclass(frozen=True)

@@ -8,4 +8,4 @@ from .nilt import NiltParameters, choose_parameters
 from .response import transient
 from .signals import Signal, parse_signal
 
-__all__ = ["transient", "Signal", "parse_signal", "NiltParameters", "choose_parameters"]
+__all__ = ["NiltParameters", "Signal", "choose_parameters", "parse_signal", "transient"]

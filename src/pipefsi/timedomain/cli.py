@@ -147,6 +147,9 @@ def run(args) -> int:
         print(f"# inverse Laplace by FFT: sigma = {a['sigma_per_s']:.6g} 1/s, period "
               f"{a['period_s']:.6g} s, {a['n_freq']} frequencies to {a['band_hz']:.6g} Hz, "
               f"{a['window']} window, aliasing error target {a['error_target']:.3g}")
+        if a["hysteretic_damping"]:
+            print("# note: constant loss factors (hysteretic damping) are not causal; the "
+                  "response starts slightly before the excitation")
         names = list(ds.data_vars)
         print(f"{'t [s]':>12} " + " ".join(f"{n + ' [' + ds[n].attrs['units'] + ']':>22}"
                                            for n in names))

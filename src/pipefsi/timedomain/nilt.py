@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["NiltParameters", "choose_parameters", "window_weights", "invert", "WINDOWS"]
+__all__ = ["WINDOWS", "NiltParameters", "choose_parameters", "invert", "window_weights"]
 
 WINDOWS = ("lanczos", "hann", "exponential", "none")
 _MAX_FFT = 1 << 22

@@ -40,7 +40,10 @@ def time_history(ds, *, names=None, excitation: bool = True):
     k = 0
     if show_exc:
         e = ds.coords["excitation"]
-        axes[0].plot(t_ms, e.values, color="0.3", lw=1.0)
+        # from rest: draw the zero before t = 0, so a step shows as one
+        t0 = -0.03 * (t_ms[-1] - t_ms[0] if t_ms.size > 1 else 1.0)
+        axes[0].plot(np.concatenate([[t0, 0.0], t_ms]), np.concatenate([[0.0, 0.0], e.values]),
+                     color="0.3", lw=1.0)
         axes[0].set_ylabel(f"{ds.attrs.get('excite', 'excitation')} [{e.attrs.get('units', '')}]")
         k = 1
     for ax, (unit, group) in zip(axes[k:], panels):

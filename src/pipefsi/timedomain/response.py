@@ -30,7 +30,7 @@ from ..solve.system import GlobalSystem, parse_location
 from .nilt import NiltParameters, choose_parameters, invert
 from .signals import Signal, parse_signal
 
-__all__ = ["transient", "contour_response"]
+__all__ = ["contour_response", "hysteretic_damping", "transient"]
 
 _MIN_BAND = 64    #: frequencies per sub-band with its own (coarser) mesh
 _MAX_BANDS = 8
@@ -49,6 +49,20 @@ def _signal(signal, amplitude: float) -> Signal:
                       values=np.asarray(signal[1], dtype=float), name="table")
     raise ModelError("transient: signal must be 'step', 'impulse', 'halfsine:DURATION', a CSV "
                      f"path, a Signal or a (times, values) pair; got {type(signal).__name__}")
+
+
+def hysteretic_damping(model: Model) -> bool:
+    """Whether the model has constant loss factors (liquid or wall).
+
+    A modulus ``E (1 + j eta)`` at every frequency is not causal (Crandall
+    1970): its time response starts slightly before the excitation (for
+    the seed's System 1 with a hose loss factor of 0.1, 0.4 % of the peak
+    pressure; docs/transient.md).  Viscous dampers, orifice and neck
+    resistances and the laminar wall friction are causal.
+    """
+    if model.fluid.loss_factor > 0:
+        return True
+    return any(sec.material.loss_factor > 0 for sec in model.sections)
 
 
 def contour_response(model: Model, omega: np.ndarray, excite: str, respond: Sequence[str], *,
@@ -95,7 +109,7 @@ def contour_response(model: Model, omega: np.ndarray, excite: str, respond: Sequ
         def prog(k, total, base=base):
             if progress is not None:
                 progress(base + k, n)
-        x = solve_states(system, w, lambda ww: system.rhs(ww, excite)[:, :, None],
+        x = solve_states(system, w, lambda ww, system=system: system.rhs(ww, excite)[:, :, None],
                          progress=prog if progress is not None else None)[:, :, 0]
         states = system.station_states(x)
         for r in respond:
@@ -153,13 +167,15 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
         variable per response location, named as given, with ``units`` and
         ``long_name``.  Attributes state the method and its parameters
         (``sigma_per_s``, ``n_freq``, ``band_hz``, ``window``,
-        ``error_target``, ...); see :mod:`pipefsi.timedomain.nilt`.
+        ``error_target``, ...; see :mod:`pipefsi.timedomain.nilt`) and
+        ``hysteretic_damping`` (1 if constant loss factors make the result
+        slightly non-causal, see :func:`hysteretic_damping`).
     """
     responses = [respond] if isinstance(respond, str) else list(respond)
     if not responses:
         raise ModelError("transient: give at least one response location")
     units = {r: quantity_units(r) for r in responses}
-    name, s_el, dof = parse_location(excite)
+    _, s_el, dof = parse_location(excite)
     if s_el is not None or dof not in _EXCITE_UNITS:
         raise ModelError(f"excitation {excite!r}: expected NODE:DOF with DOF one of "
                          f"{', '.join(_EXCITE_UNITS)}")
@@ -170,8 +186,13 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
     params: NiltParameters = choose_parameters(t_max, float(dt), error_target, window)
     s = params.laplace_points()
     omega = -1j * s                                  # omega_r - j sigma
-    # validate the excitation (node, DOF, boundary) before the long loop
-    GlobalSystem(model, float(abs(omega[0]))).rhs(omega[:1], excite)
+    # validate the excitation (node, DOF, boundary) and the response
+    # locations (names, distances) before the long loop
+    probe = GlobalSystem(model, float(abs(omega[0])))
+    probe.rhs(omega[:1], excite)
+    zero = np.zeros((1, probe.n_stations, 14), dtype=complex)
+    for r in responses:
+        evaluate(probe, zero, omega[:1], r, excitation=excite)
     H = contour_response(model, omega, excite, responses, progress=progress)
     X = sig.laplace(s)
     t = params.time()
@@ -191,6 +212,7 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
                                              + (", impulse as A/dt at t = 0)" if sig.kind == "impulse"
                                                 else ")")})},
         attrs={"model": model.name, "excite": excite, "signal": sig.name,
+               "hysteretic_damping": int(hysteretic_damping(model)),
                "amplitude": sig.amplitude,
                "amplitude_units": unit_x + (" s" if sig.kind == "impulse" else ""),
                **params.attrs()},

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["Signal", "parse_signal", "KINDS"]
+__all__ = ["KINDS", "Signal", "parse_signal"]
 
 KINDS = ("step", "impulse", "halfsine", "table")
 _CHUNK = 1 << 20  #: complex entries per block when summing a table's transform
