@@ -986,13 +986,13 @@ CASES: tuple[Case, ...] = (
          "verification", "PHYSICS.md sec. 8 (\"rigid or nu = 0 pipe\")",
          ("liquid_column_steel_wall.toml",),
          _liquid_column("liquid_column_steel", ("closed", "closed"), ("liquid",), 1300.0),
-         _plot_pressure_shapes, False,
+         _plot_pressure_shapes, True,
          "With nu = 0 and both caps held (fixed = \"all\") the liquid modes are exactly "
          "n c/(2L); the wall's bending, axial and torsion modes lie in between. With free "
          "caps the junction force would move the wall (that is FDLL200)."),
     Case("seed_pipe_wave_speeds", "Skalak/Tijsseling wave speeds of the seed's pipe",
          "verification", "PHYSICS.md sec. 8; VALIDATION.md sec. 5 (1213.10 and 5156.06 m/s)",
-         ("seed_pipe_wave_speeds.toml",), _run_seed_pipe, _plot_speed_frf, False,
+         ("seed_pipe_wave_speeds.toml",), _run_seed_pipe, _plot_speed_frf, True,
          "Both ends closed and anchored: the axial-block frequencies are exactly n cF/(2L) and "
          "n cS/(2L), thin-wall coefficients as in Skalak's formula. The quoted speeds need "
          "E = 207 GPa (the seed's steel); with 200 GPa they would be 1211.28 and 5068.83 m/s."),
@@ -1041,7 +1041,7 @@ CASES: tuple[Case, ...] = (
          ("tip_mass_cantilever.toml",), _run_tip_mass, _plot_bending, True),
     Case("code_aster_shell", "Empty thin pipe: Timoshenko beam vs shell theory", "verification",
          "VALIDATION.md sec. 4 (code_aster validation manual V2.02.153)", tuple(SHELL),
-         _run_shell, _plot_shell, False,
+         _run_shell, _plot_shell, True,
          "Five end conditions. VALIDATION.md calls the 415.756 Hz column clamped-free; in the "
          "source it is simply supported-free (a clamped-free beam of this pipe is near 98.5 Hz). "
          "Clamped-simply supported differs by +3.26 %, beyond the stated 3 %: beam theory "
@@ -1056,17 +1056,17 @@ CASES: tuple[Case, ...] = (
          "Includes the modes with P = 0 at the junction that the admittance sum hides. " + _RIGID),
     Case("cross_network", "Cross of rigid lines with triple roots", "verification",
          "VALIDATION.md sec. 5", ("cross_network.toml",),
-         _network("cross_network", 1500.0, "D:p", "A:p"), _plot_network, False,
+         _network("cross_network", 1500.0, "D:p", "A:p"), _plot_network, True,
          "Four branches share poles: triple roots at 333.33 and 1000 Hz. " + _RIGID),
     Case("area_change", "Area change in a closed-closed rigid line", "verification",
          "VALIDATION.md sec. 5; PHYSICS.md sec. 5", ("area_change.toml",),
-         _network("area_change", 1500.0, "A:q", "B:p"), _plot_network, False, _RIGID),
+         _network("area_change", 1500.0, "A:q", "B:p"), _plot_network, True, _RIGID),
     Case("orifice_cc", "Orifice between two closed columns (complex modes)", "verification",
          "PHYSICS.md sec. 5-6", ("orifice_closed_closed.toml",), _orifice("orifice_cc"),
          _plot_orifice, True, _RIGID),
     Case("orifice_co", "Orifice with inertance, closed-open columns (complex modes)",
          "verification", "PHYSICS.md sec. 5-6", ("orifice_closed_open.toml",),
-         _orifice("orifice_co"), _plot_orifice, False, _RIGID),
+         _orifice("orifice_co"), _plot_orifice, True, _RIGID),
     Case("seed_system1", "Seed System 1 vs its Table 2 (assumed geometry)", "validation",
          "Zhao, Zhang & Ji 2016, Table 2; PHYSICS.md sec. 9", ("seed_system1.toml",),
          _seed("seed_system1"), _plot_seed, False,

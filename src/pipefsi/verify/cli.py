@@ -71,7 +71,10 @@ def _command(args) -> str:
 
 
 def _finite(x):
-    return x if isinstance(x, float) and math.isfinite(x) or not isinstance(x, float) else None
+    """JSON has no NaN or infinity: such floats become null."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def run(args) -> int:
