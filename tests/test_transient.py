@@ -508,6 +508,7 @@ def test_cli_outputs_plot_and_no_overwrite(tmp_path, capsys, suffix):
     (("--dt", "1"), "--dt"),
     (("--tmax", "-1"), "--tmax"),
     (("--amplitude", "3 kg"), "--amplitude"),
+    (("--dt", "1e-9"), "FFT points"),
 ])
 def test_cli_bad_input_one_line(capsys, edit, words):
     args = list(CLI_ARGS)
@@ -517,6 +518,13 @@ def test_cli_bad_input_one_line(capsys, edit, words):
     rc, out, err = _run(capsys, *args)
     assert rc == 2 and out == "" and err.count("\n") == 1 and words in err, err
     assert "Traceback" not in err
+
+
+def test_cli_bad_window_and_error_target(capsys):
+    for extra, words in ((["--window", "kaiser"], "lanczos, hann"),
+                         (["--error-target", "0.5"], "error_target")):
+        rc, out, err = _run(capsys, *CLI_ARGS, *extra)
+        assert rc == 2 and out == "" and err.count("\n") == 1 and words in err, err
 
 
 # ---------------------------------------------------------------------------

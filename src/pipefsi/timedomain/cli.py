@@ -102,6 +102,7 @@ def run(args) -> int:
     from ..cli import _check_outputs, _progress
     from ..io.modelfile import load
     from ..solve.system import parse_location
+    from .nilt import choose_parameters
     from .response import transient
     from .signals import parse_signal, parse_time
 
@@ -114,6 +115,11 @@ def run(args) -> int:
         if not 0 < dt <= t_max:
             raise ModelError(f"command line: --dt must satisfy 0 < dt <= --tmax ({t_max:g} s), "
                              f"got {args.dt!r}")
+    try:   # --error-target, --window and the size of the transform, before any work
+        choose_parameters(t_max, dt if dt is not None else t_max / 1000.0, args.error_target,
+                          args.window)
+    except ModelError as exc:
+        raise ModelError(f"command line: {exc} (--tmax, --dt, --error-target, --window)") from None
     try:
         _, s_el, dof = parse_location(args.excite)
     except ModelError as exc:
