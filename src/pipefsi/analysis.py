@@ -18,7 +18,7 @@ from .modal import ENERGY_KINDS, MODE_KIND_NAMES, interpolate, kinetic_energies
 from .quantities import evaluate, quantity_units
 from .results import frf_dataset, modes_dataset, shapes_dataset
 from .solve.eigen import eigenvalues_in_band
-from .solve.frf import solve_states
+from .solve.frf import iter_states
 from .solve.system import GlobalSystem, parse_location
 
 __all__ = ["natural_frequencies", "mode_shapes", "frequency_response", "is_damped"]
@@ -280,8 +280,11 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
 
     def rhs(w):
         return system.rhs(w, excite)[:, :, None]
-    x = solve_states(system, omega, rhs, progress=progress)[:, :, 0]
-    states = system.station_states(x)
-    out = {r: evaluate(system, states, omega, r, excitation=excite) for r in responses}
+    # chunk by chunk: memory is bounded by a chunk's states, not by len(f)
+    out = {r: np.empty(omega.shape, dtype=complex) for r in responses}
+    for idx, x in iter_states(system, omega, rhs, progress=progress):
+        states = system.station_states(x[:, :, 0])
+        for r in responses:
+            out[r][idx] = evaluate(system, states, omega[idx], r, excitation=excite)
     return frf_dataset(f=f, responses=out, units=units, excite=excite,
                        excite_unit=_EXCITE_UNITS[dof], attrs={"model": model.name})

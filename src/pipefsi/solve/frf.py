@@ -39,7 +39,8 @@ from ..state import N_STATE
 from ..elements.straight import max_wavenumber
 from .system import GlobalSystem
 
-__all__ = ["solve_states", "solve_states_splu", "march_supported", "CHUNK", "MEMORY"]
+__all__ = ["solve_states", "iter_states", "solve_states_splu", "march_supported", "CHUNK",
+           "MEMORY", "GROWTH"]
 
 CHUNK = 256               #: largest number of frequencies processed at once
 MEMORY = 256 * 2 ** 20    #: bytes of stored factors per chunk (bounds the chunk for big models)
@@ -77,61 +78,79 @@ def solve_states(system: GlobalSystem, omega: np.ndarray, rhs, progress=None, *,
     Returns
     -------
     x : (n, size, n_rhs) complex ndarray
+        (``n * size * n_rhs`` complex numbers: for long sweeps of big models
+        use :func:`iter_states`, which holds one chunk at a time.)
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    out = None
+    for idx, x in iter_states(system, omega, rhs, progress, method=method):
+        if out is None:
+            out = np.empty((omega.shape[0],) + x.shape[1:], dtype=complex)
+        out[idx] = x
+    return out
+
+
+def iter_states(system: GlobalSystem, omega: np.ndarray, rhs, progress=None, *,
+                method: str = "auto"):
+    """Solve chunk by chunk: yields ``(indices, x)`` with ``x`` of shape ``(k, size, n_rhs)``.
+
+    ``indices`` are positions in ``omega``; the chunks cover it once.  Memory
+    is bounded by the chunk (:data:`CHUNK` frequencies, fewer for big models
+    so that the stored factors stay below :data:`MEMORY` bytes), not by the
+    number of frequencies.  Parameters as :func:`solve_states`.
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     if method not in ("auto", "march", "splu"):
         raise ValueError(f"method must be 'auto', 'march' or 'splu', got {method!r}")
+    n = omega.shape[0]
     plan = _plan(system) if method != "splu" else None
     if plan is None:
         if method == "march":
             raise ValueError("the march needs a model without loops")
-        return solve_states_splu(system, omega, rhs, progress)
-    n = omega.shape[0]
+        for i0 in range(0, n, CHUNK):
+            idx = np.arange(i0, min(i0 + CHUNK, n))
+            yield idx, _splu_chunk(system, omega[idx], rhs(omega[idx]))
+            if progress is not None:
+                progress(int(idx[-1]) + 1, n)
+        return
     # chunks of neighbouring frequencies: the growth bounds (and so the number
     # of re-orthonormalisations) follow the largest frequency of a chunk
     order = np.argsort(np.abs(omega), kind="stable")
-    out = None
     i0 = 0
     chunk = None
     while i0 < n:
         if chunk is None:
-            b0 = rhs(omega[order[:1]])
-            chunk = plan.chunk_size(b0.shape[2])
+            chunk = plan.chunk_size(rhs(omega[order[:1]]).shape[2])
         idx = order[i0:i0 + chunk]
         w = omega[idx]
         b = rhs(w)
-        if out is None:
-            out = np.empty((n,) + b.shape[1:], dtype=complex)
         if np.any(b[:, plan.element_rows, :] != 0):
             if method == "march":
                 raise ValueError("the march needs right-hand sides on node rows only")
-            return solve_states_splu(system, omega, rhs, progress)
-        out[idx] = plan.solve(w, b)
+            x = _splu_chunk(system, w, b)
+        else:
+            x = plan.solve(w, b)
+        yield idx, x
         i0 += w.shape[0]
         if progress is not None:
             progress(min(i0, n), n)
+
+
+def _splu_chunk(system: GlobalSystem, w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    data = system.values(w)
+    out = np.empty(b.shape, dtype=complex)
+    for i in range(w.shape[0]):
+        try:
+            lu = spl.splu(system.matrix(None, data[i]))
+        except RuntimeError:
+            raise _singular(w[i]) from None
+        out[i] = lu.solve(b[i])
     return out
 
 
 def solve_states_splu(system: GlobalSystem, omega: np.ndarray, rhs, progress=None) -> np.ndarray:
     """:func:`solve_states` by one sparse LU per frequency (any model)."""
-    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-    out = None
-    for i0 in range(0, omega.shape[0], CHUNK):
-        w = omega[i0:i0 + CHUNK]
-        data = system.values(w)
-        b = rhs(w)
-        if out is None:
-            out = np.empty((omega.shape[0],) + b.shape[1:], dtype=complex)
-        for i in range(w.shape[0]):
-            try:
-                lu = spl.splu(system.matrix(None, data[i]))
-            except RuntimeError:
-                raise _singular(w[i]) from None
-            out[i0 + i] = lu.solve(b[i])
-        if progress is not None:
-            progress(min(i0 + CHUNK, omega.shape[0]), omega.shape[0])
-    return out
+    return solve_states(system, omega, rhs, progress, method="splu")
 
 
 def march_supported(system: GlobalSystem) -> bool:
@@ -169,6 +188,13 @@ def _orthonormalise(Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Y, R
 
 
+def _const_matmul(C: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``C @ X[i]`` for a constant ``(p, q)`` matrix and a stack ``X`` (n, q, m): one GEMM."""
+    n, q, m = X.shape
+    out = C @ np.ascontiguousarray(np.swapaxes(X, 0, 1)).reshape(q, n * m)
+    return np.ascontiguousarray(np.swapaxes(out.reshape(C.shape[0], n, m), 0, 1))
+
+
 def _project(Y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``z = Y w + p`` with ``p`` orthogonal to ``Y`` (projection applied twice)."""
     YH = np.conj(np.swapaxes(Y, 1, 2))
@@ -204,7 +230,7 @@ class _NodeOp:
         self.coef = coef                  # (3, m, 14 k): N(w) = C0 + w C1 + w^2 C2
         self.incoming = incoming          # indices into stations
         self.outgoing = outgoing          # index into stations or None (root)
-        self.fast = None                  # (K (3, 14, 14), Binv (14, m), |N_d|) point transfer
+        self.fast = None                  # point transfer: ([(degree, K_d)], Binv (14, m), |N_d|)
 
     def matrix(self, omega: np.ndarray) -> np.ndarray:
         w = omega[:, None, None]
@@ -225,6 +251,21 @@ class _ElementOp:
 class _Plan:
     def __init__(self, system: GlobalSystem, nodes, order, elements, root, element_rows):
         self.system = system
+        # every station of a line element holds its basis in the element's local frame
+        self.frame: dict[int, np.ndarray] = {}
+        self.local_elements = {}
+        for mesh in system.meshes.values():
+            if mesh.kind == "line" and not np.array_equal(mesh.Q, np.eye(N_STATE)):
+                self.local_elements[mesh.name] = (mesh.first_station, mesh.last_station, mesh.Q)
+                for st in range(mesh.first_station, mesh.last_station + 1):
+                    self.frame[st] = mesh.Q
+        for nd in nodes.values():
+            if nd.fast is not None:
+                K, Binv, offnorm = nd.fast
+                Qa = self.frame.get(nd.stations[nd.incoming[0]], np.eye(N_STATE))
+                Qo = self.frame.get(nd.stations[nd.outgoing], np.eye(N_STATE))
+                terms = [(d, Qo.T @ K[d] @ Qa) for d in range(3) if np.any(K[d] != 0)]
+                nd.fast = (terms, Qo.T @ Binv, offnorm)
         self.nodes = nodes                # name -> _NodeOp
         self.order = order                # [(node, element or None)] leaves to root
         self.elements = elements          # name -> _ElementOp
@@ -245,11 +286,12 @@ class _Plan:
         growth = self._piece_growth(omega)
         wmax = float(np.max(np.abs(omega)))
         orifice = None
+        # bases per station, in the frame of the station's element (self.frame)
         Y: dict[int, np.ndarray] = {}
         Pp: dict[int, np.ndarray] = {}
-        frame: dict[int, np.ndarray] = {}          # stations whose basis is in a local frame
         acc: dict[int, float] = {}
         ops: list = []
+        frame = self.frame
         for name, el_name in self.order:
             nd = self.nodes[name]
             bn = b[:, nd.rows, :]
@@ -260,6 +302,8 @@ class _Plan:
                 for j in nd.incoming:
                     s = nd.stations[j]
                     Nj = N[:, :, N_STATE * j:N_STATE * (j + 1)]
+                    if s in frame:
+                        Nj = Nj @ frame[s]
                     A.append(Nj @ Y[s])
                     rhs -= Nj @ Pp[s]
                 A = np.concatenate(A, axis=2)
@@ -272,13 +316,11 @@ class _Plan:
                 continue
             s_out = nd.stations[nd.outgoing]
             if nd.fast is not None:
-                K, Binv, offnorm = nd.fast
+                terms, Binv, offnorm = nd.fast
                 s_in = nd.stations[nd.incoming[0]]
-                w = omega[:, None, None]
-                M = K[0] + w * (K[1] + w * K[2])
                 g = 2.0 * np.log1p(offnorm[0] + wmax * (offnorm[1] + wmax * offnorm[2]))
-                extra = Binv @ bn if np.any(bn) else None
-                ops.append(self._step(M, s_in, s_out, Y, Pp, acc, g, extra, omega))
+                extra = _const_matmul(Binv, bn) if np.any(bn) else None
+                ops.append(self._step(terms, s_in, s_out, Y, Pp, acc, g, extra, omega))
             else:
                 ops.append(self._node(nd, omega, bn, Y, Pp))
                 acc[s_out] = 0.0
@@ -292,21 +334,11 @@ class _Plan:
                 g = 2.0 * np.log1p(float(np.max(np.abs(f))))
                 ops.append(self._step(M, el.stations[0], el.stations[1], Y, Pp, acc, g, None, omega))
                 continue
-            gi, hi, Q = index[el.name]
+            gi, hi, _ = index[el.name]
             M = (Trs[gi] if el.reverse else Ts[gi])[:, hi]
             g = growth[el.name]
-            # march in the element's local frame: the basis rotates once at each end
-            s_first, s_last = el.stations[0], el.stations[-1]
-            QT = Q.T
-            Y[s_first] = QT @ Y[s_first]
-            Pp[s_first] = QT @ Pp[s_first]
-            frame[s_first] = Q
             for s0, s1 in zip(el.stations[:-1], el.stations[1:]):
                 ops.append(self._step(M, s0, s1, Y, Pp, acc, g, None, omega))
-                frame[s1] = Q
-            Y[s_last] = Q @ Y[s_last]
-            Pp[s_last] = Q @ Pp[s_last]
-            del frame[s_last]
         # backwards: coefficients, then states
         c: dict[int, np.ndarray] = {}
         x = np.zeros((nf, sysm.n_stations, N_STATE, r), dtype=complex)
@@ -327,8 +359,11 @@ class _Plan:
                 for j, s in enumerate(s_in):
                     c[s] = Zin[:, _K * j:_K * (j + 1), :] @ d + tin[:, _K * j:_K * (j + 1), :]
         for s in Y:
-            xs = Y[s] @ c[s] + Pp[s]
-            x[:, s] = frame[s] @ xs if s in frame else xs
+            x[:, s] = Y[s] @ c[s] + Pp[s]
+        # local frames -> global, per element (all its stations at once)
+        for name, (s0, s1, Q) in self.local_elements.items():
+            blk = x[:, s0:s1 + 1]                                   # (nf, k, 14, r)
+            x[:, s0:s1 + 1] = np.einsum("ij,nkjr->nkir", Q, blk)
         if not np.all(np.isfinite(x)):
             bad = int(np.argmax(~np.isfinite(x).reshape(nf, -1).all(axis=1)))
             raise _singular(omega[bad])
@@ -346,10 +381,21 @@ class _Plan:
     def _step(self, M, s0, s1, Y, Pp, acc, g, extra, omega):
         """Map the basis at ``s0`` through ``S1 = M S0 (+ extra)``.
 
+        ``M`` is a stack ``(n, 14, 14)`` or, for point transfers, a list of
+        constant matrices ``[(degree, K_d)]`` with ``M = sum_d omega^d K_d``.
         The basis is re-orthonormalised when the bound on its condition number
         would pass ``exp(GROWTH)``; otherwise it is only mapped (``c1 = c0``).
         """
-        X = M @ np.concatenate([Y[s0], Pp[s0]], axis=2)
+        Yp = np.concatenate([Y[s0], Pp[s0]], axis=2)
+        if isinstance(M, list):
+            X = None
+            for d, Kd in M:
+                t = _const_matmul(Kd, Yp)
+                if d:
+                    t *= omega[:, None, None] ** d
+                X = t if X is None else X + t
+        else:
+            X = M @ Yp
         Z, z = X[:, :, :_K], X[:, :, _K:]
         if extra is not None:
             z = z + extra
@@ -366,6 +412,7 @@ class _Plan:
 
     def _node(self, nd: _NodeOp, omega, bn, Y, Pp):
         """General node: null space of its rows over (incoming coefficients, outgoing state)."""
+        frame = self.frame
         N = nd.matrix(omega)
         m = N.shape[1]
         cols = []
@@ -373,10 +420,16 @@ class _Plan:
         for j in nd.incoming:
             s = nd.stations[j]
             Nj = N[:, :, N_STATE * j:N_STATE * (j + 1)]
+            if s in frame:
+                Nj = Nj @ frame[s]
             cols.append(Nj @ Y[s])
             rhs -= Nj @ Pp[s]
         o = nd.outgoing
-        cols.append(N[:, :, N_STATE * o:N_STATE * (o + 1)])
+        s_out = nd.stations[o]
+        No = N[:, :, N_STATE * o:N_STATE * (o + 1)]
+        if s_out in frame:
+            No = No @ frame[s_out]                            # unknown S_o in its local frame
+        cols.append(No)
         A = np.concatenate(cols, axis=2)                      # (nf, m, m + 7)
         Q, Rq = np.linalg.qr(np.conj(np.swapaxes(A, 1, 2)), mode="complete")
         R1 = Rq[:, :m, :]                                     # A^H = Q1 R1
@@ -390,7 +443,6 @@ class _Plan:
         ni = _K * len(nd.incoming)
         Yo, Ro = _orthonormalise(null[:, ni:, :])
         wo, po = _project(Yo, xp[:, ni:, :])
-        s_out = nd.stations[o]
         Y[s_out], Pp[s_out] = Yo, po
         self._check(Ro, omega)
         return ("node", s_out, [nd.stations[j] for j in nd.incoming], Ro, wo,
