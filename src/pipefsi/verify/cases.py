@@ -316,6 +316,8 @@ def _error_panel(ax, rows):
     ax.set_yscale("log")
     ax.set_ylim(lo * 0.5, hi * 2)
     ax.set_xlim(0.3, len(rows) + 0.7)
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("row of the comparison table")
     ax.set_ylabel("|error| / tolerance")
     for k in dict.fromkeys(r.verdict for r in rows):
@@ -484,56 +486,46 @@ def _wave_speed_rows(case, L, f_liq, f_ax, c_ref_F, c_ref_S, printed, n_liq, n_a
     return rows
 
 
-def _run_seed_pipe(models):
-    case = "seed_pipe_wave_speeds"
-    m = _one(models)
-    sec, L = _pipe(m)
-    mat, fl = sec.material, m.fluid
-    cF, cS = ref.skalak_wave_speeds(sec.inner_diameter / 2, sec.wall_thickness,
-                                    mat.youngs_modulus, mat.poisson_ratio, mat.density,
-                                    fl.bulk_modulus, fl.density)
-    f_max = 1.02 * cS / (2 * L)
-    ds = _modes(m, f_max)
-    f_liq, f_ax = _sel(ds, ["liquid"]), _sel(ds, ["axial"])
-    n_liq = int(f_max // (cF / (2 * L)))
-    rows = _wave_speed_rows(case, L, f_liq, f_ax, cF, cS,
-                            [("c_F", 1213.10, 2, f_liq), ("c_S", 5156.06, 2, f_ax)], n_liq, 1)
-    return Outcome(rows, {"ds": ds, "ref": np.sort(np.r_[np.arange(1, n_liq + 1) * cF, cS]) / (2 * L),
-                          "f_max": f_max})
+def _wave_speeds(case, speeds, printed, f_max=None):
+    """A closed-closed anchored pipe whose axial-block frequencies give its wave speeds.
+
+    ``speeds(section, fluid) -> (cF, cS)`` from the references (``cS`` NaN:
+    liquid only); ``printed``: published values ``(label, value, decimals,
+    'F' or 'S')``; ``f_max`` [Hz], default just above the first cS/(2L).
+    """
+    def run(models):
+        m = _one(models)
+        sec, L = _pipe(m)
+        cF, cS = speeds(sec, m.fluid)
+        fm = 1.02 * cS / (2 * L) if f_max is None else f_max
+        ds = _modes(m, fm)
+        f = {"F": _sel(ds, ["liquid"]), "S": _sel(ds, ["axial"])}
+        n_liq = int(fm // (cF / (2 * L)))
+        n_ax = 0 if math.isnan(cS) else int(fm // (cS / (2 * L)))
+        rows = _wave_speed_rows(case, L, f["F"], f["S"], cF, cS,
+                                [(lab, v, d, f[k]) for lab, v, d, k in printed], n_liq, n_ax)
+        refs = np.sort(np.r_[np.arange(1, n_liq + 1) * cF, np.arange(1, n_ax + 1) * cS]) / (2 * L)
+        return Outcome(rows, {"ds": ds, "ref": refs, "f_max": fm})
+    return run
 
 
-def _run_delft_speeds(models):
-    case = "delft_wave_speeds"
-    m = _one(models)
-    sec, L = _pipe(m)
-    mat, fl = sec.material, m.fluid
-    Ri = sec.inner_diameter / 2
-    cF, cS = ref.axial_4eq_wave_speeds(Ri, Ri + sec.wall_thickness, mat.youngs_modulus,
-                                       mat.poisson_ratio, mat.density, fl.bulk_modulus,
-                                       fl.density, wall="thin")
-    f_max = 140.0                        # 5 liquid-type modes and the first structure-type
-    ds = _modes(m, f_max)
-    f_liq, f_ax = _sel(ds, ["liquid"]), _sel(ds, ["axial"])
-    rows = _wave_speed_rows(case, L, f_liq, f_ax, cF, cS,
-                            [("c_F", 1024.7, 1, f_liq), ("c_S", 5280.5, 1, f_ax)],
-                            int(f_max // (cF / (2 * L))), int(f_max // (cS / (2 * L))))
-    return Outcome(rows, {"ds": ds, "ref": np.sort(np.r_[np.arange(1, 6) * cF, cS]) / (2 * L),
-                          "f_max": f_max})
+def _skalak(sec, fl):
+    mat = sec.material
+    return ref.skalak_wave_speeds(sec.inner_diameter / 2, sec.wall_thickness, mat.youngs_modulus,
+                                  mat.poisson_ratio, mat.density, fl.bulk_modulus, fl.density)
 
 
-def _run_korteweg(models):
-    case = "delft_korteweg"
-    m = _one(models)
-    sec, L = _pipe(m)
-    mat, fl = sec.material, m.fluid
-    c = ref.korteweg_wave_speed(sec.inner_diameter / 2, sec.wall_thickness, mat.youngs_modulus,
-                                fl.bulk_modulus, fl.density)
-    f_max = 140.0
-    ds = _modes(m, f_max)
-    f_liq = _sel(ds, ["liquid"])
-    rows = _wave_speed_rows(case, L, f_liq, np.array([]), c, math.nan,
-                            [("Korteweg c", 1025.7, 1, f_liq)], int(f_max // (c / (2 * L))), 0)
-    return Outcome(rows, {"ds": ds, "ref": np.arange(1, 6) * c / (2 * L), "f_max": f_max})
+def _four_equation_thin(sec, fl):
+    mat, Ri = sec.material, sec.inner_diameter / 2
+    return ref.axial_4eq_wave_speeds(Ri, Ri + sec.wall_thickness, mat.youngs_modulus,
+                                     mat.poisson_ratio, mat.density, fl.bulk_modulus, fl.density,
+                                     wall="thin")
+
+
+def _korteweg(sec, fl):
+    return (ref.korteweg_wave_speed(sec.inner_diameter / 2, sec.wall_thickness,
+                                    sec.material.youngs_modulus, fl.bulk_modulus, fl.density),
+            math.nan)
 
 
 def _plot_speed_frf(ax, out, models):
@@ -992,17 +984,25 @@ CASES: tuple[Case, ...] = (
          "caps the junction force would move the wall (that is FDLL200)."),
     Case("seed_pipe_wave_speeds", "Skalak/Tijsseling wave speeds of the seed's pipe",
          "verification", "PHYSICS.md sec. 8; VALIDATION.md sec. 5 (1213.10 and 5156.06 m/s)",
-         ("seed_pipe_wave_speeds.toml",), _run_seed_pipe, _plot_speed_frf, True,
+         ("seed_pipe_wave_speeds.toml",),
+         _wave_speeds("seed_pipe_wave_speeds", _skalak,
+                      [("c_F", 1213.10, 2, "F"), ("c_S", 5156.06, 2, "S")]),
+         _plot_speed_frf, True,
          "Both ends closed and anchored: the axial-block frequencies are exactly n cF/(2L) and "
          "n cS/(2L), thin-wall coefficients as in Skalak's formula. The quoted speeds need "
          "E = 207 GPa (the seed's steel); with 200 GPa they would be 1211.28 and 5068.83 m/s."),
     Case("delft_wave_speeds", "Delft Problem A pipe: coupled wave speeds 1024.7, 5280.5 m/s",
          "verification", "VALIDATION.md sec. 2 (Tijsseling 1996, 2003) [LIT]; PHYSICS.md sec. 3.3",
-         ("delft_wave_speeds.toml",), _run_delft_speeds, _plot_speed_frf, True,
+         ("delft_wave_speeds.toml",),
+         _wave_speeds("delft_wave_speeds", _four_equation_thin,
+                      [("c_F", 1024.7, 1, "F"), ("c_S", 5280.5, 1, "S")], f_max=140.0),
+         _plot_speed_frf, True,
          "Both ends closed and anchored: frequencies n cF/(2L) and n cS/(2L)."),
     Case("delft_korteweg", "Delft pipe without Poisson coupling: Korteweg 1025.7 m/s",
          "verification", "VALIDATION.md sec. 2 (classical Korteweg)", ("delft_korteweg.toml",),
-         _run_korteweg, _plot_speed_frf, True,
+         _wave_speeds("delft_korteweg", _korteweg, [("Korteweg c", 1025.7, 1, "F")],
+                      f_max=140.0),
+         _plot_speed_frf, True,
          "nu = 0: the liquid is decoupled from the wall, c = 1/sqrt(rho_f (1/K + 2R/(E e)))."),
     Case("delft_a_anchored", "Delft Problem A, valve anchored: frequencies and FRF",
          "verification", "VALIDATION.md sec. 2 (Tijsseling 1996, 2003); PHYSICS.md sec. 3.3",

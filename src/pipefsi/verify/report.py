@@ -220,50 +220,69 @@ def _link(path: Path, out_dir: Path) -> str:
 def _seed_discussion(cases: Sequence[Case], outs: Sequence[Outcome]) -> str:
     """Discussion of the seed comparison, from the numbers of this run."""
     lines = ["## Discussion: the seed's Systems 1 and 2", ""]
-    found = False
+    counts = []
     for c, o in zip(cases, outs):
         if c.name not in ("seed_system1", "seed_system2") or not o.summary:
             continue
-        found = True
         s = o.summary
+        measured = [r for r in o.rows if r.quantity.startswith("measured")]
+        shared: dict[float, list[float]] = {}
+        for r in measured:
+            shared.setdefault(r.computed, []).append(r.reference)
+        shared = {k: v for k, v in shared.items() if len(v) > 1}
         info_fail = [r for r in o.rows if r.status == "info" and not r.passed]
-        lines.append(
-            f"* **{c.title}**: pipefsi finds {s['n_modes']} modes up to 310 Hz "
-            f"({s['n_distinct']} distinct frequencies). Every measured frequency has a computed "
-            f"one within {100 * s['worst_measured']:.1f} % (tolerance 15 %). But 15 % around the "
-            f"computed frequencies covers {100 * s['coverage']:.0f} % of 20-300 Hz, so this "
-            "nearest-mode check could hardly fail: it says little more than that the assumed "
-            "model has a similar density of modes in the band.")
+        n_seed = sum(r.quantity.startswith("simulated") for r in o.rows)
+        counts.append((c.name, s["n_distinct"], n_seed))
+        text = (f"* **{c.title}**: pipefsi finds {s['n_modes']} modes up to 310 Hz "
+                f"({s['n_distinct']} distinct frequencies; the seed lists {n_seed}). Every "
+                f"measured frequency has a computed one within {100 * s['worst_measured']:.1f} % "
+                "(tolerance 15 %). But 15 % around the computed frequencies covers "
+                f"{100 * s['coverage']:.0f} % of 20-300 Hz, so this nearest-mode check could "
+                "hardly fail: it says little more than that the assumed model has a similar "
+                "density of modes in the band.")
+        if shared:
+            text += " Assigned by proximity, one computed mode serves several measured ones: " + \
+                "; ".join(f"{k:.1f} Hz for {' and '.join(f'{x:g}' for x in v)} Hz"
+                          for k, v in shared.items()) + "."
+        lines.append(text)
         if info_fail:
             lines.append(
                 "  The seed's own *simulated* values that no computed mode matches within 15 %: "
-                + ", ".join(f"{r.reference:g} Hz (nearest {r.computed:.1f} Hz, {100 * r.error:+.0f} %)"
-                            for r in info_fail)
+                + ", ".join(f"{r.reference:g} Hz (nearest {r.computed:.1f} Hz, "
+                            f"{100 * r.error:+.0f} %)" for r in info_fail)
                 + ". They come from the seed's model of the real geometry; the mismatch measures "
                 "the assumed lengths, clamps and neck, and is shown (info rows), not gating.")
-    if not found:
+    if not counts:
         return ""
+    exact = _exact_max(outs)
     lines += ["",
               "What this does and does not show. The seed gives the materials (its Table 1) but "
               "not the lengths, supports or accumulator neck (its Figure 3 is lost); the models "
               "assume them (comment at the top of each model file). With an assumed geometry "
               "the comparison is a plausibility check of orders of magnitude and mode families "
-              "(bending, liquid, lumped), assigned by proximity, not by mode shape. The straight "
-              "System 1 model has pairs of identical bending frequencies (round pipe, symmetric "
-              "clamps) where the rig had single peaks, hence more distinct modes than the seed "
-              "lists (known-limitation row). A validation proper needs the rig geometry; the "
-              "verification cases above show that pipefsi solves the model it is given to "
-              "~1e-14.", ""]
+              "(bending, liquid, lumped), assigned by proximity, not by mode shape. Both models "
+              "have more distinct modes below 300 Hz than the seed lists ("
+              + ", ".join(f"{n} vs {k}" for _, n, k in counts)
+              + "): the seed does not say which modes it lists, and the straight System 1 line, "
+              "round with symmetric clamps, has its bending modes in identical x/y pairs where "
+              "the rig showed single peaks (known-limitation rows). A validation proper needs "
+              "the rig geometry."
+              + (f" The verification cases above show that pipefsi solves the model it is given "
+                 f"(largest error of the rows checked at 1e-8 in this run: {exact:.1e})."
+                 if exact is not None else ""), ""]
     return "\n".join(lines)
 
 
-def _exact_note(rows: Sequence[Row]) -> str:
-    exact = [abs(r.error) for r in rows
+def _exact_max(outs: Sequence[Outcome]) -> float | None:
+    exact = [abs(r.error) for o in outs for r in o.rows
              if r.tolerance == RTOL_EXACT and r.status == "check" and math.isfinite(r.error)]
-    if not exact:
-        return ""
-    return (f"; in this run the {len(exact)} rows with tolerance 1e-8 have errors up to "
-            f"{max(exact):.1e}")
+    return max(exact) if exact else None
+
+
+def _exact_note(rows: Sequence[Row]) -> str:
+    n = sum(r.tolerance == RTOL_EXACT and r.status == "check" for r in rows)
+    e = _exact_max([Outcome(list(rows))])
+    return "" if e is None else f"; in this run the {n} rows at 1e-8 have errors up to {e:.1e}"
 
 
 def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], *,
