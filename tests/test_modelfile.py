@@ -21,15 +21,16 @@ FILES = sorted(EX.glob("*.toml"))
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_examples_load_round_trip_and_solve(path):
     """Each example: loads, writes back to the same model (to_dict equal after a
-    round trip through TOML text) and has natural frequencies to 200 Hz whose
-    residuals verify."""
+    round trip through TOML text) and has natural frequencies to 100 Hz whose
+    residuals verify, identical for the original and the round-tripped model
+    (the band only bounds the cost: the 20 m Delft pipe has 17 modes to 100 Hz)."""
     m = load(path)
     d = to_dict(m)
     m2 = loads(dumps(m), "roundtrip")
     assert to_dict(m2) == d
-    ds = pf.natural_frequencies(m, f_max=200.0)
+    ds = pf.natural_frequencies(m, f_max=100.0)
     assert ds.sizes["mode"] > 0 and float(ds.residual.max()) < 1e-8
-    ds2 = pf.natural_frequencies(m2, f_max=200.0)
+    ds2 = pf.natural_frequencies(m2, f_max=100.0)
     np.testing.assert_array_equal(ds.omega.values, ds2.omega.values)
 
 
