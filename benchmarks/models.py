@@ -74,13 +74,13 @@ def straight_chain(n: int, length: float = 0.3, loss_factor: float = 0.02) -> pf
 
 
 def network(n: int, branch_every: int = 5, branch_length: float = 0.4, seed: int = 2,
-            loss_factor: float = 0.02) -> pf.Model:
+            loss_factor: float = 0.02, loops: bool = False) -> pf.Model:
     """A branched network of about ``n`` elements: a 3-D main line with side branches.
 
     Every ``branch_every``-th main-line node is a tee with a side branch of
-    two pipes (ending fixed and closed); every third branch is joined back to
-    the previous one by a pipe (a loop).  Main line fixed and closed at its
-    first node, open to a reservoir at its last.
+    two pipes (ending fixed and closed); with ``loops``, every third branch is
+    joined to the previous one by a pipe (closing a loop).  Main line fixed
+    and closed at its first node, open to a reservoir at its last.
     """
     oil, tube = materials(loss_factor)
     n_main = max(2, int(round(n * branch_every / (branch_every + 2))))
@@ -105,7 +105,7 @@ def network(n: int, branch_every: int = 5, branch_length: float = 0.4, seed: int
         nodes.append(pf.Node(f"B{k}b", tuple(b), fixed="all", fluid="closed"))
         elements.append(pf.Pipe(f"B{k}1", f"M{i}", f"B{k}a", tube))
         elements.append(pf.Pipe(f"B{k}2", f"B{k}a", f"B{k}b", tube))
-        if prev_tip is not None and k % 3 == 2:
+        if loops and prev_tip is not None and k % 3 == 2:
             elements.append(pf.Pipe(f"L{k}", prev_tip, f"B{k}a", tube))
         prev_tip = f"B{k}a"
         k += 1

@@ -246,9 +246,15 @@ def tmm_frf(model: Model, f: np.ndarray, excite: str, respond: list[str]) -> dic
         M = E @ B
         # equilibrate rows and columns (units differ by 1e12; MATLAB's backslash
         # would warn, not fail)
-        r = 1.0 / np.max(np.abs(M), axis=1)
-        c = 1.0 / np.max(np.abs(M * r[:, None]), axis=0)
-        x = c * np.linalg.solve(M * r[:, None] * c[None, :], rhs * r)
+        with np.errstate(all="ignore"):
+            r = 1.0 / np.max(np.abs(M), axis=1)
+            c = 1.0 / np.max(np.abs(M * r[:, None]), axis=0)
+        try:
+            x = c * np.linalg.solve(M * r[:, None] * c[None, :], rhs * r)
+        except np.linalg.LinAlgError:      # the product has lost every digit (overflow)
+            for q in respond:
+                out[q][k] = np.nan
+            continue
         for r in respond:
             node, q = r.split(":")
             Bn, sn = states[names.index(node)]
