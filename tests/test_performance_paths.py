@@ -18,7 +18,12 @@ import numpy as np
 import pytest
 
 import pipefsi as pf
-from pipefsi.elements.straight import field_matrices, field_matrix, line_properties, max_wavenumber
+from pipefsi.elements.straight import (
+    field_matrices,
+    field_matrix,
+    line_properties,
+    max_wavenumber,
+)
 from pipefsi.errors import SolverError
 from pipefsi.solve import frf
 from pipefsi.solve.system import GlobalSystem
@@ -136,7 +141,7 @@ def test_assembled_piece_rows_are_rotated_field_matrices(which):
     G = sysm.matrix(w).toarray()
     d = sysm.scale
     row = 0
-    for name, mesh in sysm.meshes.items():
+    for mesh in sysm.meshes.values():
         if mesh.kind != "line":
             row += 14
             continue
@@ -248,3 +253,23 @@ def test_singular_system_raises_in_march():
     sysm = GlobalSystem(model, 2 * np.pi * 100.0)
     with pytest.raises(SolverError):
         frf.solve_states(sysm, np.array([0.0, 10.0]), lambda w: sysm.rhs(w, "A:fx")[:, :, None])
+
+
+@pytest.mark.parametrize("case", [c for c in _cases() if c[0] in ("system1", "tee", "chain3d", "tree")],
+                         ids=lambda c: c[0])
+def test_march_with_sources_on_every_row(case):
+    # right-hand sides on element rows too (as Beyn's random probes have): the
+    # piece sources enter the march as particular terms
+    _, model, _ = case
+    sysm = GlobalSystem(model, 2 * np.pi * 1200.0)
+    rng = np.random.default_rng(5)
+    V = rng.standard_normal((sysm.size, 4)) + 1j * rng.standard_normal((sysm.size, 4))
+    omega = 2 * np.pi * np.concatenate([np.linspace(3.0, 1200.0, 41), [400.0 * (1 + 0.3j)]])
+
+    def rhs(w):
+        return np.broadcast_to(V, (w.shape[0],) + V.shape).copy()
+    ref = frf.solve_states_splu(sysm, omega, rhs)
+    x = frf.solve_states(sysm, omega, rhs, method="march")
+    # same bound as test_march_equals_sparse_lu
+    err = np.abs(x - ref).max(axis=1) / np.abs(ref).max(axis=1)
+    assert err.max() < 1e-9

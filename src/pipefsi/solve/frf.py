@@ -33,10 +33,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spl
 
+from ..elements.straight import max_wavenumber
 from ..errors import SolverError
 from ..model import Pipe
 from ..state import N_STATE
-from ..elements.straight import max_wavenumber
 from .system import GlobalSystem
 
 __all__ = ["solve_states", "iter_states", "solve_states_splu", "march_supported", "CHUNK",
@@ -124,13 +124,7 @@ def iter_states(system: GlobalSystem, omega: np.ndarray, rhs, progress=None, *,
         idx = order[i0:i0 + chunk]
         w = omega[idx]
         b = rhs(w)
-        if np.any(b[:, plan.element_rows, :] != 0):
-            if method == "march":
-                raise ValueError("the march needs right-hand sides on node rows only")
-            x = _splu_chunk(system, w, b)
-        else:
-            x = plan.solve(w, b)
-        yield idx, x
+        yield idx, plan.solve(w, b)
         i0 += w.shape[0]
         if progress is not None:
             progress(min(i0, n), n)
@@ -241,8 +235,10 @@ class _NodeOp:
 class _ElementOp:
     """Stations of one element in march order and how to step between them."""
 
-    def __init__(self, name, stations, reverse, orifice_row):
+    def __init__(self, name, stations, reverse, orifice_row, row0=0, first_station=0):
         self.name = name
+        self.row0 = row0                  # first row of the element's relations in G
+        self.first_station = first_station
         self.stations = stations          # station indices from the child node to the parent
         self.reverse = reverse            # march against the station order (use T(-h))
         self.orifice_row = orifice_row    # (row, col) of the orifice's pressure-drop entry
@@ -285,6 +281,7 @@ class _Plan:
         Ts, Trs, index = sysm.local_piece_transfers(omega, reverse=reverse)
         growth = self._piece_growth(omega)
         wmax = float(np.max(np.abs(omega)))
+        sources = bool(np.any(b[:, self.element_rows, :]))     # right-hand sides on element rows
         orifice = None
         # bases per station, in the frame of the station's element (self.frame)
         Y: dict[int, np.ndarray] = {}
@@ -332,13 +329,30 @@ class _Plan:
                 M = np.broadcast_to(np.eye(N_STATE, dtype=complex), (nf, N_STATE, N_STATE)).copy()
                 M[:, 12, 13] = f if el.reverse else -f
                 g = 2.0 * np.log1p(float(np.max(np.abs(f))))
-                ops.append(self._step(M, el.stations[0], el.stations[1], Y, Pp, acc, g, None, omega))
+                # rows S1 - (I - f E) S0 = b: forward S1 = M S0 + b, reverse S0 = M (S1 - b)
+                extra = None
+                if sources:
+                    be = b[:, el.row0:el.row0 + N_STATE, :]
+                    if np.any(be):
+                        extra = -(M @ be) if el.reverse else be
+                ops.append(self._step(M, el.stations[0], el.stations[1], Y, Pp, acc, g, extra,
+                                      omega))
                 continue
-            gi, hi, _ = index[el.name]
+            gi, hi, Q = index[el.name]
             M = (Trs[gi] if el.reverse else Ts[gi])[:, hi]
             g = growth[el.name]
             for s0, s1 in zip(el.stations[:-1], el.stations[1:]):
-                ops.append(self._step(M, s0, s1, Y, Pp, acc, g, None, omega))
+                extra = None
+                if sources:
+                    # piece i joins stations first + i and first + i + 1: its rows read
+                    # S_{i+1} - T S_i = b_i (global frame); in the local frame Q^T b_i
+                    i = (s1 if el.reverse else s0) - el.first_station
+                    r0 = el.row0 + N_STATE * i
+                    be = b[:, r0:r0 + N_STATE, :]
+                    if np.any(be):
+                        bl = _const_matmul(Q.T, be)
+                        extra = -(M @ bl) if el.reverse else bl
+                ops.append(self._step(M, s0, s1, Y, Pp, acc, g, extra, omega))
         # backwards: coefficients, then states
         c: dict[int, np.ndarray] = {}
         x = np.zeros((nf, sysm.n_stations, N_STATE, r), dtype=complex)
@@ -358,10 +372,10 @@ class _Plan:
                 d = _back_substitute(Ro, c[s_out] - wo)
                 for j, s in enumerate(s_in):
                     c[s] = Zin[:, _K * j:_K * (j + 1), :] @ d + tin[:, _K * j:_K * (j + 1), :]
-        for s in Y:
-            x[:, s] = Y[s] @ c[s] + Pp[s]
+        for s, Ys in Y.items():
+            x[:, s] = Ys @ c[s] + Pp[s]
         # local frames -> global, per element (all its stations at once)
-        for name, (s0, s1, Q) in self.local_elements.items():
+        for s0, s1, Q in self.local_elements.values():
             blk = x[:, s0:s1 + 1]                                   # (nf, k, 14, r)
             x[:, s0:s1 + 1] = np.einsum("ij,nkjr->nkir", Q, blk)
         if not np.all(np.isfinite(x)):
@@ -532,6 +546,12 @@ def _build_plan(system: GlobalSystem) -> _Plan | None:
     # owner is sorted because node row blocks are increasing in model order
     if er.size and not np.all(np.diff(owner) >= 0):   # pragma: no cover - by construction
         return None
+    # element relations come first in G, in element order (GlobalSystem._build)
+    row0_of = {}
+    row = 0
+    for m in system.meshes.values():
+        row0_of[m.name] = row
+        row += N_STATE * m.pieces
     nodes = {}
     elements = {}
     for i, nd in enumerate(model.nodes):
@@ -570,21 +590,12 @@ def _build_plan(system: GlobalSystem) -> _Plan | None:
         orifice_row = None
         if not isinstance(el, Pipe):
             # rows of the orifice: S1 - S0 + f(w) e_P zeta_0 = 0 (see GlobalSystem._build)
-            row0 = _element_row0(system, el.name)
-            orifice_row = (row0 + 12, N_STATE * mesh.first_station + 13)
-        elements[el.name] = _ElementOp(el.name, stations, reverse, orifice_row)
+            orifice_row = (row0_of[el.name] + 12, N_STATE * mesh.first_station + 13)
+        elements[el.name] = _ElementOp(el.name, stations, reverse, orifice_row,
+                                       row0_of[el.name], mesh.first_station)
     order = [(v, parent[v].name) for v in reversed(bfs) if parent[v] is not None]
     order.append((root, None))
     return _Plan(system, nodes, order, elements, root, element_rows)
-
-
-def _element_row0(system: GlobalSystem, name: str) -> int:
-    row = 0
-    for m in system.meshes.values():
-        if m.name == name:
-            return row
-        row += N_STATE * m.pieces
-    raise KeyError(name)  # pragma: no cover
 
 
 def _point_transfer(coef: np.ndarray, a: int, o: int):
