@@ -273,3 +273,24 @@ def test_march_with_sources_on_every_row(case):
     # same bound as test_march_equals_sparse_lu
     err = np.abs(x - ref).max(axis=1) / np.abs(ref).max(axis=1)
     assert err.max() < 1e-9
+
+
+@pytest.mark.parametrize("case", list(_cases()), ids=lambda c: c[0])
+def test_log_determinant_equals_sparse_lu_up_to_a_constant(case):
+    # the march's log det G (for the argument principle) against the sparse LU
+    # factors' (eigen.logdet): the difference must not depend on omega
+    import scipy.sparse.linalg as spl
+
+    from pipefsi.solve.eigen import logdet
+    _, model, _ = case
+    sysm = GlobalSystem(model, 2 * np.pi * 1200.0)
+    t = np.arange(25)
+    z = 2 * np.pi * np.concatenate([np.linspace(5.0, 1200.0, 25) + 30j,
+                                    np.linspace(1200.0, 5.0, 25) - 17j + 3j * np.sin(t)])
+    ref = np.array([logdet(spl.splu(sysm.matrix(zz))) for zz in z])
+    d = frf.log_determinant(sysm, z) - ref
+    spread_re = np.abs(d.real - d.real[0]).max()
+    spread_im = np.abs(np.angle(np.exp(1j * (d.imag - d.imag[0])))).max()
+    # |log det| ~ 50-140 here; both sums of ~n logs of well-conditioned
+    # factors: rounding ~ n eps |log| ~ 1e-12 at most (measured 2e-13)
+    assert spread_re < 1e-10 and spread_im < 1e-10

@@ -39,8 +39,8 @@ from ..model import Pipe
 from ..state import N_STATE
 from .system import GlobalSystem
 
-__all__ = ["solve_states", "iter_states", "solve_states_splu", "march_supported", "CHUNK",
-           "MEMORY", "GROWTH"]
+__all__ = ["solve_states", "iter_states", "solve_states_splu", "log_determinant",
+           "march_supported", "CHUNK", "MEMORY", "GROWTH"]
 
 CHUNK = 256               #: largest number of frequencies processed at once
 MEMORY = 256 * 2 ** 20    #: bytes of stored factors per chunk (bounds the chunk for big models)
@@ -147,6 +147,32 @@ def solve_states_splu(system: GlobalSystem, omega: np.ndarray, rhs, progress=Non
     return solve_states(system, omega, rhs, progress, method="splu")
 
 
+def log_determinant(system: GlobalSystem, omega: np.ndarray) -> np.ndarray:
+    """``log det G(omega) + C`` for many (complex) frequencies at once, tree models only.
+
+    ``C`` does not depend on ``omega``, so differences along a contour (the
+    argument principle's phase) are those of ``log det G``; the imaginary
+    part is defined modulo ``2 pi``.  ``-inf`` real part where ``G`` is
+    exactly singular.  Cost: one march without back-substitution.
+
+    Raises
+    ------
+    ValueError
+        If the model has loops (use the sparse LU factors there).
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    plan = _plan(system)
+    if plan is None:
+        raise ValueError("log_determinant needs a model without loops")
+    out = np.empty(omega.shape[0], dtype=complex)
+    chunk = plan.chunk_size(1)
+    for i0 in range(0, omega.shape[0], chunk):
+        w = omega[i0:i0 + chunk]
+        b = np.zeros((w.shape[0], system.size, 1), dtype=complex)
+        out[i0:i0 + chunk] = plan.solve(w, b, logdet=True, states=False)[1]
+    return out
+
+
 def march_supported(system: GlobalSystem) -> bool:
     """Whether :func:`solve_states` uses the stabilised march for ``system``."""
     return _plan(system) is not None
@@ -196,6 +222,19 @@ def _project(Y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = z - Y @ w
     w2 = YH @ p
     return w + w2, p - Y @ w2
+
+
+def _tri_solve_lower(L: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``L^-1 y`` for lower-triangular ``L`` (n, k, k); zero pivots give inf/nan, no error."""
+    k = L.shape[1]
+    x = np.empty_like(y)
+    with np.errstate(all="ignore"):
+        for i in range(k):
+            acc = y[:, i, :]
+            if i:
+                acc = acc - np.einsum("nj,njr->nr", L[:, i, :i], x[:, :i, :])
+            x[:, i, :] = acc / L[:, i, i][:, None]
+    return x
 
 
 def _back_substitute(R: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -274,9 +313,21 @@ class _Plan:
         return int(max(1, min(CHUNK, MEMORY // max(per, 1))))
 
     # ------------------------------------------------------------- solve
-    def solve(self, omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def solve(self, omega: np.ndarray, b: np.ndarray, *, logdet: bool = False,
+              states: bool = True):
+        """States for the chunk ``omega`` (and, with ``logdet``, ``log det G + C``).
+
+        The log-determinant collects, in the order of the march, the factors
+        of the column changes it makes (Gram-Schmidt ``R`` of every
+        re-orthonormalisation, ``R1^H`` and ``Q`` of every node's null-space
+        QR, the root's square system); row operations with constant
+        determinant (rotations, the constant point-transfer blocks, moved
+        compatibility entries, ``det T(h) = 1`` since ``trace A = 0``) only add
+        a constant ``C``.
+        """
         sysm = self.system
         nf, _, r = b.shape
+        self._ld = np.zeros(nf, dtype=complex) if logdet else None
         reverse = any(e.reverse for e in self.elements.values())
         Ts, Trs, index = sysm.local_piece_transfers(omega, reverse=reverse)
         growth = self._piece_growth(omega)
@@ -304,6 +355,12 @@ class _Plan:
                     A.append(Nj @ Y[s])
                     rhs -= Nj @ Pp[s]
                 A = np.concatenate(A, axis=2)
+                if logdet:
+                    sign, lab = np.linalg.slogdet(A)
+                    with np.errstate(divide="ignore"):
+                        self._ld += lab + 1j * np.angle(sign)
+                if not states:
+                    continue
                 try:
                     c = np.linalg.solve(A, rhs)
                 except np.linalg.LinAlgError:
@@ -353,6 +410,8 @@ class _Plan:
                         bl = _const_matmul(Q.T, be)
                         extra = -(M @ bl) if el.reverse else bl
                 ops.append(self._step(M, s0, s1, Y, Pp, acc, g, extra, omega))
+        if not states:
+            return None, self._ld
         # backwards: coefficients, then states
         c: dict[int, np.ndarray] = {}
         x = np.zeros((nf, sysm.n_stations, N_STATE, r), dtype=complex)
@@ -381,7 +440,8 @@ class _Plan:
         if not np.all(np.isfinite(x)):
             bad = int(np.argmax(~np.isfinite(x).reshape(nf, -1).all(axis=1)))
             raise _singular(omega[bad])
-        return x.reshape(nf, sysm.size, r)
+        x = x.reshape(nf, sysm.size, r)
+        return (x, self._ld) if logdet else x
 
     def _piece_growth(self, omega: np.ndarray) -> dict[str, float]:
         """Bound ``2 max|lambda| h`` on the log condition number of one piece's transfer."""
@@ -421,6 +481,7 @@ class _Plan:
         w, p = _project(Y1, z)
         Y[s1], Pp[s1] = Y1, p
         acc[s1] = 0.0
+        self._log_diag(R)
         self._check(R, omega)
         return ("step", s0, s1, R, w)
 
@@ -448,8 +509,16 @@ class _Plan:
         Q, Rq = np.linalg.qr(np.conj(np.swapaxes(A, 1, 2)), mode="complete")
         R1 = Rq[:, :m, :]                                     # A^H = Q1 R1
         null = Q[:, :, m:]                                    # (nf, m + 7, 7)
+        if self._ld is not None:
+            # columns (c_in, S_o) -> Q (e, d): det G = det(R1^H) det(rest) / det(Q)
+            sign, lab = np.linalg.slogdet(Q)
+            self._ld -= lab + 1j * np.angle(sign)
+            self._log_diag(np.conj(R1))
         try:
-            y = np.linalg.solve(np.conj(np.swapaxes(R1, 1, 2)), rhs)   # R1^H y = rhs
+            if self._ld is not None:
+                y = _tri_solve_lower(np.conj(np.swapaxes(R1, 1, 2)), rhs)
+            else:
+                y = np.linalg.solve(np.conj(np.swapaxes(R1, 1, 2)), rhs)   # R1^H y = rhs
         except np.linalg.LinAlgError:
             bad = int(np.argmin(np.abs(np.prod(np.diagonal(R1, axis1=1, axis2=2), axis=1))))
             raise _singular(omega[bad]) from None
@@ -458,12 +527,19 @@ class _Plan:
         Yo, Ro = _orthonormalise(null[:, ni:, :])
         wo, po = _project(Yo, xp[:, ni:, :])
         Y[s_out], Pp[s_out] = Yo, po
+        self._log_diag(Ro)
         self._check(Ro, omega)
         return ("node", s_out, [nd.stations[j] for j in nd.incoming], Ro, wo,
                 null[:, :ni, :], xp[:, :ni, :])
 
-    @staticmethod
-    def _check(R, omega):
+    def _log_diag(self, R):
+        if self._ld is not None:
+            with np.errstate(divide="ignore"):
+                self._ld += np.sum(np.log(np.diagonal(R, axis1=1, axis2=2).astype(complex)), axis=1)
+
+    def _check(self, R, omega):
+        if self._ld is not None:
+            return                      # a singular point has log det = -inf, no error
         diag = np.abs(np.diagonal(R, axis1=1, axis2=2))
         ok = np.all(diag > 0, axis=1) & np.all(np.isfinite(diag), axis=1)
         if not np.all(ok):
