@@ -173,9 +173,9 @@ def test_interrupted_sweep_resumes_without_recomputing(column, tmp_path, monkeyp
     calls = []
     real = sweep_mod.evaluate_point
 
-    def counting(model, values, spec):
+    def counting(model, values, spec, variant=None):
         calls.append(values["sections.tube.wave_speed"])
-        return real(model, values, spec)
+        return real(model, values, spec, variant)
 
     monkeypatch.setattr(sweep_mod, "evaluate_point", counting)
 
