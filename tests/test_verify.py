@@ -277,8 +277,9 @@ def test_verify_all_passes_with_report(capsys, tmp_path):
     assert rc == 0, out
     text = (tmp_path / "validation.md").read_text(encoding="utf-8")
     for c in vc.get_cases(everything=True):
-        assert c.name in out and (f"### {c.name}" in text or f'id="{c.name.replace("_", "-")}"'
-                                  in text)
-        if c.models:
-            assert (tmp_path / "img" / "validation" / f"{c.name}.png").is_file()
+        if c.name == vc.SEED_STUDIES:         # its rows carry their own case names
+            assert 'id="seed-studies"' in text
+            continue
+        assert c.name in out and f"### {c.name}" in text
+        assert (tmp_path / "img" / "validation" / f"{c.name}.png").is_file()
     assert "Discussion: the seed's Systems 1 and 2" in text
