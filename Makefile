@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow demo venv clean
+.PHONY: test test-slow verify bench demo venv clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,6 +20,14 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+
+# the verification and validation catalogue (fast subset; VERIFY=--all for all)
+verify: $(STAMP)
+	$(VENV)/bin/pipefsi verify $(VERIFY)
+
+# performance benchmarks (on demand; writes docs/performance.md)
+bench: $(STAMP)
+	$(PY) benchmarks/perf.py
 
 # The main job: the seed's System 1 (assumed geometry) through the command
 # line -- modes table to the terminal, results and plots into results/demo/
