@@ -212,9 +212,39 @@ def test_march_chunking_and_order(monkeypatch):
 def test_memory_bounds_chunk(monkeypatch):
     sysm = GlobalSystem(_chain3d(), 2 * np.pi * 1000.0)
     plan = frf._plan(sysm)
-    monkeypatch.setattr(frf, "MEMORY", 2 ** 20)
-    per = 16 * (14 * 7 + 7 * 7 + 21) * sysm.n_stations
-    assert plan.chunk_size(1) == max(1, 2 ** 20 // per) < frf.CHUNK
+    per = 16 * (14 * 7 + 7 * 7 + (2 * 14 + 7)) * sysm.n_stations   # stored per frequency
+    monkeypatch.setattr(frf, "MEMORY", 40 * per)
+    assert plan._layout(1) == (40, None)
+    monkeypatch.setattr(frf, "MEMORY", 4 * per)      # < 16 frequencies: block checkpoints
+    n, block = plan._layout(1)
+    assert block == frf._BLOCK and n >= 1
+
+
+@pytest.mark.parametrize("which", ["chain3d", "tree"])
+def test_checkpointed_march_equals_full(monkeypatch, which):
+    # big models keep only block-end bases and march each block again backwards;
+    # force that path with a tiny memory budget and short blocks
+    model = _chain3d(12) if which == "chain3d" else _tree()
+    sysm = GlobalSystem(model, 2 * np.pi * 1500.0)
+    omega = 2 * np.pi * np.concatenate([np.linspace(1.0, 1500.0, 37), [700.0 * (1 - 0.1j)]])
+    exc = "N6:fy" if which == "chain3d" else "C:fy"
+    rng = np.random.default_rng(2)
+    V = rng.standard_normal((sysm.size, 2)) + 1j * rng.standard_normal((sysm.size, 2))
+
+    def rhs(w):
+        return np.concatenate([sysm.rhs(w, exc)[:, :, None],
+                               np.broadcast_to(V, (w.shape[0],) + V.shape)], axis=2)
+    full = frf.solve_states(sysm, omega, rhs)
+    ld_full = frf.log_determinant(sysm, omega)
+    monkeypatch.setattr(frf, "MEMORY", 1)
+    monkeypatch.setattr(frf, "_BLOCK", 5)
+    assert frf._plan(sysm)._layout(3)[1] == 5
+    ck = frf.solve_states(sysm, omega, rhs)
+    # chunks of one frequency change the re-orthonormalisation pattern only
+    err = np.abs(ck - full).max(axis=1) / np.abs(full).max(axis=1)
+    assert err.max() < 1e-10
+    d = frf.log_determinant(sysm, omega) - ld_full     # imaginary part modulo 2 pi
+    assert np.abs(np.exp(d) - 1.0).max() < 1e-10
 
 
 def test_loops_fall_back_to_sparse_lu():

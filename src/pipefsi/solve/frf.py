@@ -51,6 +51,7 @@ MEMORY = 256 * 2 ** 20    #: bytes of stored factors per chunk (bounds the chunk
 GROWTH = 9.0
 
 _K = N_STATE // 2         # dimension of the admissible subspace (7)
+_BLOCK = 64               # march steps per block when big models keep only block-end bases
 
 
 def _singular(w: complex) -> SolverError:
@@ -307,10 +308,59 @@ class _Plan:
         self.root = root
         self.element_rows = element_rows  # rows of G that belong to elements
 
+    def _instructions(self):
+        """The march as a list ``(kind, name, inputs, output)`` in forward order."""
+        out = []
+        for name, el_name in self.order:
+            nd = self.nodes[name]
+            ins = [nd.stations[j] for j in nd.incoming]
+            if nd.outgoing is None:
+                out.append(("root", name, ins, None))
+                continue
+            out.append(("fast" if nd.fast is not None else "node", name, ins,
+                         nd.stations[nd.outgoing]))
+            el = self.elements[el_name]
+            kind = "orifice" if el.orifice_row is not None else "piece"
+            for s0, s1 in zip(el.stations[:-1], el.stations[1:]):
+                out.append((kind, el_name, [s0], s1))
+        return out
+
+    def _frontier(self) -> int:
+        """Largest number of bases alive at once in the march (produced, not yet consumed)."""
+        if getattr(self, "_frontier_n", None) is None:
+            live, peak = set(), 0
+            for _, _, ins, out in self._instructions():
+                live.difference_update(ins)
+                if out is not None:
+                    live.add(out)
+                peak = max(peak, len(live))
+            self._frontier_n = peak
+        return self._frontier_n
+
+    def _stored_per_station(self, n_rhs: int) -> int:
+        # per station and frequency: Y (14x7), p (14 x r), R (7x7), w (7 x r), x (14 x r)
+        return 16 * (N_STATE * _K + _K * _K + (2 * N_STATE + _K) * n_rhs)
+
     def chunk_size(self, n_rhs: int) -> int:
-        # stored per station and frequency: Y (14x7), p (14 x r), R (7x7), w (7 x r)
-        per = 16 * (N_STATE * _K + _K * _K + (N_STATE + _K) * n_rhs) * self.system.n_stations
-        return int(max(1, min(CHUNK, MEMORY // max(per, 1))))
+        return self._layout(n_rhs)[0]
+
+    def _layout(self, n_rhs: int) -> tuple[int, int | None]:
+        """(frequencies per chunk, block length or None): checkpoints for big models.
+
+        Storing every station's basis for the backward pass takes
+        ``n_stations`` bases per frequency.  When that leaves fewer than 16
+        frequencies per chunk, only the bases at the ends of blocks of
+        ``_BLOCK`` march steps are kept and each block is marched again on the
+        way back (twice the forward work, memory of one block plus the states).
+        """
+        n_st = self.system.n_stations
+        per = self._stored_per_station(n_rhs)
+        full = MEMORY // max(per * n_st, 1)
+        if full >= 16:
+            return int(min(CHUNK, full)), None
+        frontier = _BLOCK + self._frontier()          # a block and the bases waiting at nodes
+        per_ck = 16 * N_STATE * n_rhs * n_st + per * frontier
+        return int(max(1, min(CHUNK, MEMORY // per_ck))), _BLOCK
 
     # ------------------------------------------------------------- solve
     def solve(self, omega: np.ndarray, b: np.ndarray, *, logdet: bool = False,
@@ -330,91 +380,78 @@ class _Plan:
         self._ld = np.zeros(nf, dtype=complex) if logdet else None
         reverse = any(e.reverse for e in self.elements.values())
         Ts, Trs, index = sysm.local_piece_transfers(omega, reverse=reverse)
-        growth = self._piece_growth(omega)
-        wmax = float(np.max(np.abs(omega)))
-        sources = bool(np.any(b[:, self.element_rows, :]))     # right-hand sides on element rows
-        orifice = None
-        # bases per station, in the frame of the station's element (self.frame)
-        Y: dict[int, np.ndarray] = {}
-        Pp: dict[int, np.ndarray] = {}
-        acc: dict[int, float] = {}
-        ops: list = []
-        frame = self.frame
-        for name, el_name in self.order:
-            nd = self.nodes[name]
-            bn = b[:, nd.rows, :]
-            if nd.outgoing is None:                                   # the root
-                N = nd.matrix(omega)
-                A = []
-                rhs = bn.copy()
-                for j in nd.incoming:
-                    s = nd.stations[j]
-                    Nj = N[:, :, N_STATE * j:N_STATE * (j + 1)]
-                    if s in frame:
-                        Nj = Nj @ frame[s]
-                    A.append(Nj @ Y[s])
-                    rhs -= Nj @ Pp[s]
-                A = np.concatenate(A, axis=2)
-                if logdet:
-                    sign, lab = np.linalg.slogdet(A)
-                    with np.errstate(divide="ignore"):
-                        self._ld += lab + 1j * np.angle(sign)
-                if not states:
+        ctx = dict(omega=omega, b=b, nf=nf, Ts=Ts, Trs=Trs, index=index,
+                   growth=self._piece_growth(omega), wmax=float(np.max(np.abs(omega))),
+                   sources=bool(np.any(b[:, self.element_rows, :])), orifice=None,
+                   Y={}, Pp={}, acc={}, states=states)
+        instrs = self._instructions()
+        block = self._layout(r)[1]
+        if block is None or not states:
+            ops = [self._exec(ins, ctx) for ins in instrs]
+            if not states:
+                return None, self._ld
+            c = self._coefficients(ops, {})
+            x = np.zeros((nf, sysm.n_stations, N_STATE, r), dtype=complex)
+            for s, Ys in ctx["Y"].items():
+                x[:, s] = Ys @ c[s] + ctx["Pp"][s]
+            # local frames -> global, per element (all its stations at once)
+            for s0, s1, Q in self.local_elements.values():
+                blk = x[:, s0:s1 + 1]                               # (nf, k, 14, r)
+                x[:, s0:s1 + 1] = np.einsum("ij,nkjr->nkir", Q, blk)
+        else:
+            x = self._solve_checkpointed(instrs, ctx, block, r)
+        if not np.all(np.isfinite(x)):
+            bad = int(np.argmax(~np.isfinite(x).reshape(nf, -1).all(axis=1)))
+            raise _singular(omega[bad])
+        x = x.reshape(nf, sysm.size, r)
+        return (x, self._ld) if logdet else x
+
+    def _solve_checkpointed(self, instrs, ctx, block, r):
+        """Forward march keeping only block-boundary bases; each block re-marched backwards."""
+        nf = ctx["nf"]
+        Y, Pp, acc = ctx["Y"], ctx["Pp"], ctx["acc"]
+        consumer = {}
+        for i, ins in enumerate(instrs):
+            for st in ins[2]:
+                consumer[st] = i
+        starts = list(range(0, len(instrs), block))
+        saved = []
+        root_op = None
+        for k, i0 in enumerate(starts):
+            i1 = min(i0 + block, len(instrs))
+            saved.append({st: (Y[st], Pp[st], acc[st]) for st in Y
+                          if i0 <= consumer.get(st, -1) < i1})
+            for i in range(i0, i1):
+                op = self._exec(instrs[i], ctx)
+                for st in instrs[i][2]:                  # consumed: not needed until re-marched
+                    Y.pop(st, None)
+                    Pp.pop(st, None)
+                if op[0] == "root":
+                    root_op = op
+        ld, self._ld = self._ld, None                    # count the determinant once
+        x = np.zeros((nf, self.system.n_stations, N_STATE, r), dtype=complex)
+        c = self._coefficients([root_op], {})
+        for k in range(len(starts) - 1, -1, -1):
+            i0, i1 = starts[k], min(starts[k] + block, len(instrs))
+            Y.clear()
+            Pp.clear()
+            for st, (y, p, a) in saved[k].items():
+                Y[st], Pp[st], acc[st] = y, p, a
+            ops = [self._exec(instrs[i], ctx) for i in range(i0, i1)]
+            c = self._coefficients([op for op in ops if op[0] != "root"], c)
+            for i in range(i0, i1):
+                st = instrs[i][3]
+                if st is None:
                     continue
-                try:
-                    c = np.linalg.solve(A, rhs)
-                except np.linalg.LinAlgError:
-                    bad = int(np.argmin(np.abs(np.linalg.det(A))))
-                    raise _singular(omega[bad]) from None
-                ops.append(("root", [nd.stations[j] for j in nd.incoming], c))
-                continue
-            s_out = nd.stations[nd.outgoing]
-            if nd.fast is not None:
-                terms, Binv, offnorm = nd.fast
-                s_in = nd.stations[nd.incoming[0]]
-                g = 2.0 * np.log1p(offnorm[0] + wmax * (offnorm[1] + wmax * offnorm[2]))
-                extra = _const_matmul(Binv, bn) if np.any(bn) else None
-                ops.append(self._step(terms, s_in, s_out, Y, Pp, acc, g, extra, omega))
-            else:
-                ops.append(self._node(nd, omega, bn, Y, Pp))
-                acc[s_out] = 0.0
-            el = self.elements[el_name]
-            if el.orifice_row is not None:
-                if orifice is None:
-                    orifice = self._orifice_values(omega)
-                f = orifice[el.name]
-                M = np.broadcast_to(np.eye(N_STATE, dtype=complex), (nf, N_STATE, N_STATE)).copy()
-                M[:, 12, 13] = f if el.reverse else -f
-                g = 2.0 * np.log1p(float(np.max(np.abs(f))))
-                # rows S1 - (I - f E) S0 = b: forward S1 = M S0 + b, reverse S0 = M (S1 - b)
-                extra = None
-                if sources:
-                    be = b[:, el.row0:el.row0 + N_STATE, :]
-                    if np.any(be):
-                        extra = -(M @ be) if el.reverse else be
-                ops.append(self._step(M, el.stations[0], el.stations[1], Y, Pp, acc, g, extra,
-                                      omega))
-                continue
-            gi, hi, Q = index[el.name]
-            M = (Trs[gi] if el.reverse else Ts[gi])[:, hi]
-            g = growth[el.name]
-            for s0, s1 in zip(el.stations[:-1], el.stations[1:]):
-                extra = None
-                if sources:
-                    # piece i joins stations first + i and first + i + 1: its rows read
-                    # S_{i+1} - T S_i = b_i (global frame); in the local frame Q^T b_i
-                    i = (s1 if el.reverse else s0) - el.first_station
-                    r0 = el.row0 + N_STATE * i
-                    be = b[:, r0:r0 + N_STATE, :]
-                    if np.any(be):
-                        bl = _const_matmul(Q.T, be)
-                        extra = -(M @ bl) if el.reverse else bl
-                ops.append(self._step(M, s0, s1, Y, Pp, acc, g, extra, omega))
-        if not states:
-            return None, self._ld
-        # backwards: coefficients, then states
-        c: dict[int, np.ndarray] = {}
-        x = np.zeros((nf, sysm.n_stations, N_STATE, r), dtype=complex)
+                xs = Y[st] @ c.pop(st) + Pp[st]
+                x[:, st] = self.frame[st] @ xs if st in self.frame else xs
+            saved[k] = None
+        self._ld = ld
+        return x
+
+    @staticmethod
+    def _coefficients(ops, c):
+        """Backward pass: coefficients of every station from the root's."""
         for op in reversed(ops):
             kind = op[0]
             if kind == "root":
@@ -431,17 +468,80 @@ class _Plan:
                 d = _back_substitute(Ro, c[s_out] - wo)
                 for j, s in enumerate(s_in):
                     c[s] = Zin[:, _K * j:_K * (j + 1), :] @ d + tin[:, _K * j:_K * (j + 1), :]
-        for s, Ys in Y.items():
-            x[:, s] = Ys @ c[s] + Pp[s]
-        # local frames -> global, per element (all its stations at once)
-        for s0, s1, Q in self.local_elements.values():
-            blk = x[:, s0:s1 + 1]                                   # (nf, k, 14, r)
-            x[:, s0:s1 + 1] = np.einsum("ij,nkjr->nkir", Q, blk)
-        if not np.all(np.isfinite(x)):
-            bad = int(np.argmax(~np.isfinite(x).reshape(nf, -1).all(axis=1)))
-            raise _singular(omega[bad])
-        x = x.reshape(nf, sysm.size, r)
-        return (x, self._ld) if logdet else x
+        return c
+
+    def _exec(self, ins, ctx):
+        """Run one instruction of the march; returns its record for the backward pass."""
+        kind, name, inputs, s_out = ins
+        omega, b, nf = ctx["omega"], ctx["b"], ctx["nf"]
+        Y, Pp, acc = ctx["Y"], ctx["Pp"], ctx["acc"]
+        frame = self.frame
+        if kind in ("root", "fast", "node"):
+            nd = self.nodes[name]
+            bn = b[:, nd.rows, :]
+        if kind == "root":
+            N = nd.matrix(omega)
+            A = []
+            rhs = bn.copy()
+            for j in nd.incoming:
+                s = nd.stations[j]
+                Nj = N[:, :, N_STATE * j:N_STATE * (j + 1)]
+                if s in frame:
+                    Nj = Nj @ frame[s]
+                A.append(Nj @ Y[s])
+                rhs -= Nj @ Pp[s]
+            A = np.concatenate(A, axis=2)
+            if self._ld is not None:
+                sign, lab = np.linalg.slogdet(A)
+                with np.errstate(divide="ignore"):
+                    self._ld += lab + 1j * np.angle(sign)
+            if not ctx["states"]:
+                return ("root", inputs, None)
+            try:
+                c = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                bad = int(np.argmin(np.abs(np.linalg.det(A))))
+                raise _singular(omega[bad]) from None
+            return ("root", inputs, c)
+        if kind == "fast":
+            terms, Binv, offnorm = nd.fast
+            wmax = ctx["wmax"]
+            g = 2.0 * np.log1p(offnorm[0] + wmax * (offnorm[1] + wmax * offnorm[2]))
+            extra = _const_matmul(Binv, bn) if np.any(bn) else None
+            return self._step(terms, inputs[0], s_out, Y, Pp, acc, g, extra, omega)
+        if kind == "node":
+            op = self._node(nd, omega, bn, Y, Pp)
+            acc[s_out] = 0.0
+            return op
+        el = self.elements[name]
+        s0 = inputs[0]
+        if kind == "orifice":
+            if ctx["orifice"] is None:
+                ctx["orifice"] = self._orifice_values(omega)
+            f = ctx["orifice"][el.name]
+            M = np.broadcast_to(np.eye(N_STATE, dtype=complex), (nf, N_STATE, N_STATE)).copy()
+            M[:, 12, 13] = f if el.reverse else -f
+            g = 2.0 * np.log1p(float(np.max(np.abs(f))))
+            # rows S1 - (I - f E) S0 = b: forward S1 = M S0 + b, reverse S0 = M (S1 - b)
+            extra = None
+            if ctx["sources"]:
+                be = b[:, el.row0:el.row0 + N_STATE, :]
+                if np.any(be):
+                    extra = -(M @ be) if el.reverse else be
+            return self._step(M, s0, s_out, Y, Pp, acc, g, extra, omega)
+        gi, hi, Q = ctx["index"][el.name]
+        M = (ctx["Trs"][gi] if el.reverse else ctx["Ts"][gi])[:, hi]
+        extra = None
+        if ctx["sources"]:
+            # piece i joins stations first + i and first + i + 1: its rows read
+            # S_{i+1} - T S_i = b_i (global frame); in the local frame Q^T b_i
+            i = (s_out if el.reverse else s0) - el.first_station
+            r0 = el.row0 + N_STATE * i
+            be = b[:, r0:r0 + N_STATE, :]
+            if np.any(be):
+                bl = _const_matmul(Q.T, be)
+                extra = -(M @ bl) if el.reverse else bl
+        return self._step(M, s0, s_out, Y, Pp, acc, ctx["growth"][el.name], extra, omega)
 
     def _piece_growth(self, omega: np.ndarray) -> dict[str, float]:
         """Bound ``2 max|lambda| h`` on the log condition number of one piece's transfer."""
