@@ -235,7 +235,7 @@ def bench_naive(quick: bool, log, frf_results):
         t_tmm /= n_tmm
         # accuracy of the TMM where it is accurate (small growth), and where it is not
         fa = tmm_band(model)
-        f_a = np.linspace(F_MIN, fa, 60)
+        f_a = np.linspace(F_MIN, max(fa, 10.0 * F_MIN), 60)
         ref = pf.frequency_response(model, f_a, excite=excite, respond=respond)
         tm = naive.tmm_frf(model, f_a, excite, respond)
         d_tmm = rel_diff(tm, {k: ref[k].values for k in respond}, respond)
@@ -290,12 +290,14 @@ def bench_frf_profile(log):
     parts = {}
     for (fn, _, name), v in st.stats.items():
         if fn.endswith("frf.py") and name in ("_orthonormalise", "_step", "_node", "_project",
-                                              "_back_substitute", "solve"):
+                                              "solve"):
             parts[name] = v[3] if name != "solve" else v[2]
         if name == "field_matrices":
             parts["field_matrices"] = parts.get("field_matrices", 0.0) + v[3]
         if name == "evaluate" and fn.endswith("quantities.py"):
-            parts["evaluate"] = v[3]
+            parts["evaluate"] = parts.get("evaluate", 0.0) + v[3]
+        if name == "_coefficients" and fn.endswith("frf.py"):
+            parts["_coefficients"] = v[3]
     log("  FRF profile (chain 100): " + ", ".join(f"{k} {v:.2f} s" for k, v in parts.items())
         + f" of {total:.2f} s")
     return dict(total=total, parts=parts)
@@ -319,6 +321,40 @@ def bench_modes(quick: bool, log):
     return rows
 
 
+def bench_contour_points(log):
+    """Per-point cost of what the eigensolver needs: sparse LU vs the vectorised march."""
+    import scipy.sparse.linalg as spl
+
+    from pipefsi.solve.eigen import logdet
+    model = system1_case()[0]
+    sysm = GlobalSystem(model, 2 * np.pi * 2000.0)
+    n = 512
+    z = 2 * np.pi * (np.linspace(5.0, 1000.0, n) + 60.0j)
+    rng = np.random.default_rng(0)
+    V = rng.standard_normal((sysm.size, 16)) + 1j * rng.standard_normal((sysm.size, 16))
+    k = 64
+    t0 = time.perf_counter()
+    data = sysm.values(z[:k])
+    ref_ld, ref_x = [], []
+    for i in range(k):
+        lu = spl.splu(sysm.matrix(None, data[i]))
+        ref_ld.append(logdet(lu))
+        ref_x.append(lu.solve(V))
+    t_splu = (time.perf_counter() - t0) / k
+    frf.log_determinant(sysm, z[:4])
+    t_ld, ld = clock(lambda: frf.log_determinant(sysm, z), max_repeat=1)
+    t_x, X = clock(lambda: frf.solve_states(sysm, z, lambda w: np.broadcast_to(
+        V, (w.shape[0],) + V.shape).copy()), max_repeat=1)
+    d = ld[:k] - np.array(ref_ld)
+    err_ld = float(np.abs(np.exp(d - d[0]) - 1).max())
+    err_x = float(max(np.abs(X[i] - ref_x[i]).max() / np.abs(ref_x[i]).max() for i in range(k)))
+    out = dict(n=n, splu=t_splu, ld=t_ld / n, solve=t_x / n, err_ld=err_ld, err_x=err_x)
+    log(f"  contour points (System 1): splu+logdet+solve {t_splu * 1e3:.2f} ms/pt, march logdet "
+        f"{out['ld'] * 1e3:.2f} ms/pt, march G^-1 V {out['solve'] * 1e3:.2f} ms/pt "
+        f"(agree to {err_ld:.0e}, {err_x:.0e})")
+    return out
+
+
 def modes_child(which: str, fmax: float) -> None:
     import cProfile
     import pstats
@@ -336,9 +372,9 @@ def modes_child(which: str, fmax: float) -> None:
                  and k[1] > 300)
     logdet = sum(v[3] for k, v in st.stats.items() if k[2] == "logdet")
     csc = sum(v[3] for k, v in st.stats.items() if k[2] == "__init__" and k[0].endswith("_compressed.py"))
-    print(f"time {t:.2f} s | modes {ds.sizes['mode']} | LU {ds.attrs['n_factorisations']} | "
-          f"splu {lu:.2f} s | LU solves {solve:.2f} s | values() {values:.2f} s | "
-          f"logdet {logdet:.2f} s | csc_matrix {csc:.2f} s | "
+    print(f"time {t:.2f} s; modes {ds.sizes['mode']}; LU {ds.attrs['n_factorisations']}; "
+          f"splu {lu:.2f} s; LU solves {solve:.2f} s; values() {values:.2f} s; "
+          f"logdet {logdet:.2f} s; csc_matrix {csc:.2f} s; "
           f"rest {t - lu - solve - values - logdet - csc:.2f} s")
 
 
@@ -357,15 +393,26 @@ def bench_memory(quick: bool, log):
     return dict(elements=n_el, freqs=n_freq, rss=rss, base=base, time=t, line=line)
 
 
+def _peak_rss_mib() -> float:
+    """This process's peak resident memory (VmHWM; ru_maxrss survives exec on Linux)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def memory_child(n_el: int, n_freq: int) -> None:
     model, excite, respond = chain_case(n_el)
     pf.frequency_response(model, np.linspace(F_MIN, F_MAX, 10), excite=excite, respond=respond)
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    base = _peak_rss_mib()
     f = np.linspace(F_MIN, F_MAX, n_freq)
     t0 = time.perf_counter()
     H = pf.frequency_response(model, f, excite=excite, respond=respond)
     t = time.perf_counter() - t0
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss = _peak_rss_mib()
     full = n_freq * GlobalSystem(model, 2 * np.pi * F_MAX).size * 16 / 2 ** 20
     print(f"{n_el} elements, {n_freq} frequencies: peak RSS {rss:.0f} MiB (baseline {base:.0f} MiB "
           f"after a 10-frequency warm-up), time {t:.1f} s, result {H.nbytes / 2 ** 20:.1f} MiB; "
@@ -401,11 +448,18 @@ the structure (sub-segments, nodes), never over frequency. Field matrices are
 evaluated once per distinct sub-segment length and frequency (`A`, its powers
 and the roots are shared), each element's sub-segments are marched in its own
 frame (rotations folded into constant node transfers), and memory is bounded
-by chunks of frequencies. Models with loops use the previous solver, one
+by chunks of frequencies (`frf.iter_states`; `frequency_response` evaluates
+its responses chunk by chunk). Very big models keep only the bases at the
+ends of blocks of 64 steps and march each block again on the way back (twice
+the forward work, memory of one block). The same march gives `log det G`
+(up to a constant) for many complex frequencies at once
+(`frf.log_determinant`). Models with loops use the previous solver, one
 sparse LU of the assembled `G` per frequency. Both solve the same `G`; the
 tests (`tests/test_performance_paths.py`) check that they agree to 1e-9
 (measured: 1e-14 … 3e-12) on chains, trees, orifices, accumulators, open
-ends, every excitation kind and complex frequencies.
+ends, every excitation kind, sources on every row and complex frequencies,
+with and without block checkpoints, and that the log-determinant equals the
+sparse LU's up to a constant (2e-13).
 """
 
 
@@ -413,8 +467,20 @@ def fmt_t(t: float) -> str:
     return f"{t:.3g}"
 
 
+def _parse_modes(out: str) -> dict:
+    vals = {}
+    for part in out.split(";"):
+        part = part.strip()
+        for k in ("LU solves", "time", "modes", "LU", "splu", "values()", "logdet", "csc_matrix",
+                  "rest"):
+            if part.startswith(k + " "):
+                vals[k] = part[len(k):].strip().removesuffix(" s")
+                break
+    return vals
+
+
 def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, modes_rows, mem,
-                 started, elapsed) -> str:
+                 started, elapsed, eig=None) -> str:
     L = [PREFACE]
     L.append("## 1. Forced response: throughput\n")
     L.append("`pf.frequency_response` wall time (system set-up and response evaluation "
@@ -476,8 +542,10 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
     for r in naive_rows:
         dense = (f"{r['dense'] * 1e3:.3g} | {r['dense'] / r['pipefsi']:.0f}× | {r['d_dense']:.1e}"
                  if r["dense"] is not None else "— | — | —")
+        band = (f"{r['tmm_band']:.0f}" if r["tmm_band"] >= 10 * F_MIN
+                else "nowhere (difference over 1–10 Hz:)")
         L.append(f"| {r['model']} | {r['tmm'] * 1e3:.3g} | {r['pipefsi'] * 1e3:.3g} | "
-                 f"**{r['tmm'] / r['pipefsi']:.1f}×** | {r['tmm_band']:.0f} | {r['d_tmm']:.1e} | "
+                 f"**{r['tmm'] / r['pipefsi']:.1f}×** | {band} | {r['d_tmm']:.1e} | "
                  f"{r['d_tmm_full']:.1e} | {dense} |")
     L.append("\n## 3. Roofline\n")
     L.append(f"Stacked 14×14 complex matrix products (`numpy.matmul` on 20 000 stacked pairs): "
@@ -498,17 +566,35 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
     L.append("`pf.natural_frequencies` in a fresh process, profiled (cProfile adds a little). "
              "`solve/eigen.py` was not changed by this work; it gains from the faster assembly "
              "(`values()`) only.\n")
-    L.append("| model | band | result |")
-    L.append("|---|---|---|")
+    keys = ["time", "modes", "LU", "splu", "LU solves", "values()", "logdet", "csc_matrix", "rest"]
+    L.append("| model | band | " + " | ".join(k if k in ("modes", "LU") else f"{k} [s]"
+                                              for k in keys) + " |")
+    L.append("|---|---|" + "---|" * len(keys))
     for r in modes_rows:
         name = "System 1 example" if r["which"] == "system1" else "tree network, ~100 elements"
-        L.append(f"| {name} | 0–{r['fmax']:.0f} Hz | {r['out']} |")
-    L.append("")
+        vals = _parse_modes(r["out"])
+        if vals:
+            L.append(f"| {name} | 0–{r['fmax']:.0f} Hz | "
+                     + " | ".join(vals.get(k, "") for k in keys) + " |")
+        else:
+            L.append(f"| {name} | 0–{r['fmax']:.0f} Hz | {r['out']} |" + " |" * (len(keys) - 1))
+    L.append("\n*splu*: the sparse LU factorisations; *LU solves*: solves with their factors "
+             "(Beyn's probes, inverse iteration); *values()*: the assembly of `G`'s data at the "
+             "contour points; *logdet*: `eigen.logdet` (diagonal of `U`, permutation parities); "
+             "*csc_matrix*: building the sparse matrices.\n")
+    if eig:
+        L.append(f"Per contour point on System 1 (complex frequencies, {eig['n']} points, system "
+                 f"for 2 kHz): the sparse LU + `logdet` + a 16-column solve (what `eigen.py` does "
+                 f"per point) {eig['splu'] * 1e3:.2f} ms; the march's vectorised "
+                 f"`frf.log_determinant` {eig['ld'] * 1e3:.2f} ms, and `G^-1 V` for the 16 probes "
+                 f"by the march {eig['solve'] * 1e3:.2f} ms; they agree with the sparse-LU "
+                 f"values to {eig['err_ld']:.0e} (log det, up to a constant) and "
+                 f"{eig['err_x']:.0e} (solutions).\n")
     L.append("## 5. Memory\n")
     L.append(f"`pf.frequency_response` of the {mem['elements']}-element chain at {mem['freqs']} "
              f"frequencies in a fresh process: {mem['line']}.\n")
     L.append("## 6. Targets\n")
-    L.append(targets_text(naive_rows, lin_rows, modes_rows, mem))
+    L.append(targets_text(naive_rows, lin_rows, modes_rows, mem, eig))
     L.append("## Machine and run\n")
     L.append(f"CPU {info['cpu']}, {info['cores']} cores (shared with other jobs), Python "
              f"{info['python']}, NumPy {info['numpy']}, SciPy {info['scipy']}, BLAS threads "
@@ -522,7 +608,7 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
     return text
 
 
-def targets_text(naive_rows, lin_rows, modes_rows, mem) -> str:
+def targets_text(naive_rows, lin_rows, modes_rows, mem, eig=None) -> str:
     out = []
     ratios = [(r["model"], r["tmm"] / r["pipefsi"]) for r in naive_rows]
     dense = [(r["model"], r["dense"] / r["pipefsi"]) for r in naive_rows if r["dense"]]
@@ -543,29 +629,47 @@ def targets_text(naive_rows, lin_rows, modes_rows, mem) -> str:
                   "(longer sub-segments for the forced response)."))
     per_el = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "elements"]
     per_f = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "frequencies"]
-    spread = max(max(per_el) / min(per_el), max(per_f[1:]) / min(per_f[1:]) if len(per_f) > 1 else 1)
-    out.append(f"* **Cost linear in elements and frequencies: "
-               f"{'met' if spread < 3 else 'not met'}** (cost per element-frequency within a "
-               f"factor {max(per_el) / min(per_el):.2f} from "
-               f"{min(r['elements'] for r in lin_rows)} to "
-               f"{max(r['elements'] for r in lin_rows)} elements, and within "
-               f"{max(per_f) / min(per_f):.2f} from "
+    big_f = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows
+             if r["kind"] == "frequencies" and r["freqs"] >= 1000]
+    spread_el = max(per_el) / min(per_el)
+    spread_f = max(big_f) / min(big_f) if big_f else 1.0
+    ok = spread_el <= 2.5 and spread_f <= 2.5
+    out.append(f"* **Cost linear in elements and frequencies: {'met' if ok else 'not met'}** "
+               f"(cost per element-frequency {min(per_el) * 1e6:.3g}–{max(per_el) * 1e6:.3g} µs, a "
+               f"factor {spread_el:.2f}, from {min(r['elements'] for r in lin_rows)} to "
+               f"{max(r['elements'] for r in lin_rows)} elements — the largest model keeps only "
+               f"block-end bases and marches each block twice; {min(per_f) * 1e6:.3g}–"
+               f"{max(per_f) * 1e6:.3g} µs from "
                f"{min(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} to "
-               f"{max(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} frequencies).")
+               f"{max(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} frequencies, "
+               f"a factor {spread_f:.2f} from 10^3 on; a 100-frequency sweep carries the fixed "
+               f"set-up).")
     s1 = [r for r in modes_rows if r["which"] == "system1" and r["fmax"] == 1000.0]
     if s1:
         try:
             t = float(s1[0]["out"].split("time")[1].split("s")[0])
         except (IndexError, ValueError):
             t = float("nan")
-        out.append(f"* **Modes of System 1 up to 1 kHz under 1 s: {'met' if t < 1 else 'not met'}** "
-                   f"({s1[0]['out']}). What dominates: the sparse LU factorisations of the "
-                   "argument-principle phase count and Beyn's moments (one `splu` plus solves per "
-                   "contour point), then the per-point assembly and `logdet`. What would be "
-                   "needed: fewer contour points, or the phase and the moments from a "
-                   "frequency-vectorised solver (the march of `solve/frf.py` gives `G^-1 b` for "
-                   "hundreds of points at once; the determinant's phase can be accumulated from "
-                   "the same orthonormalisations) — changes to `solve/eigen.py`.")
+        v = _parse_modes(s1[0]["out"])
+        per_pt = (t / float(v["LU"]) * 1e3) if v.get("LU") else float("nan")
+        txt = (f"* **Modes of System 1 up to 1 kHz under 1 s: {'met' if t < 1 else 'not met'}** "
+               f"({t:.1f} s, {v.get('LU', '?')} sparse LU factorisations, {per_pt:.2f} ms per "
+               f"factorised point all included). What dominates (sec. 4): the factorisations "
+               f"({v.get('splu', '?')} s) and their solves ({v.get('LU solves', '?')} s), the "
+               f"per-point assembly `values()` ({v.get('values()', '?')} s), `logdet` "
+               f"({v.get('logdet', '?')} s) and building the sparse matrices "
+               f"({v.get('csc_matrix', '?')} s). Under 1 s needs both fewer points (the count "
+               f"of ~{v.get('LU', '?')} points costs {per_pt:.2f} ms each) and a cheaper point: ")
+        if eig:
+            txt += (f"the march now gives `log det G` ({eig['ld'] * 1e3:.2f} ms per point) and "
+                    f"`G^-1 V` for 16 probes ({eig['solve'] * 1e3:.2f} ms per point) vectorised "
+                    f"over all points of an edge, against {eig['splu'] * 1e3:.2f} ms per point for "
+                    f"the sparse LU route; using them in `solve/eigen.py` (phase from "
+                    f"`frf.log_determinant`, moments from `frf.solve_states`) is a change to "
+                    f"that module, not made here.")
+        else:
+            txt += "vectorised phase and moments (`frf.log_determinant`, `frf.solve_states`)."
+        out.append(txt)
     if mem:
         ok = mem["rss"] < 1024
         out.append(f"* **10^5 frequencies on a 100-element model within 1 GiB: "
@@ -595,16 +699,17 @@ def main(opts) -> int:
     prof = bench_frf_profile(log)
     log("4. modes")
     modes_rows = bench_modes(opts.quick, log)
+    eig = bench_contour_points(log)
     log("5. memory")
     mem = bench_memory(opts.quick, log)
     elapsed = time.perf_counter() - t_start
     if not opts.quick:
         path = ROOT / opts.output
         write_report(path, info, frf_rows, lin_rows, naive_rows, roof, prof, modes_rows, mem,
-                     started, elapsed)
+                     started, elapsed, eig)
         log(f"wrote {path.relative_to(ROOT)} ({elapsed / 60:.1f} min)")
     else:
-        print(targets_text(naive_rows, lin_rows, modes_rows, mem))
+        print(targets_text(naive_rows, lin_rows, modes_rows, mem, eig))
     return 0
 
 
