@@ -20,9 +20,13 @@ Two solvers, same system, same answer:
   Mattheij & Russell, *Numerical Solution of Boundary Value Problems for
   ODEs*, sec. 4.4): the orthonormal bases keep every digit where the plain
   transfer-matrix product loses them, and the cost is linear in the number
-  of pieces and of frequencies.
+  of pieces and of frequencies.  Right-hand sides may sit on any row (node
+  loads, or sources in pieces and orifices).  Big models keep only the bases
+  at block ends and march each block again on the way back
+  (:data:`MEMORY`).  The same march gives ``log det G`` up to a constant
+  (:func:`log_determinant`).
 * **Sparse LU** (``scipy.sparse.linalg.splu``) per frequency, for models with
-  loops or excitations outside node rows.
+  loops.
 
 Both solve the assembled ``G`` of :class:`~pipefsi.solve.system.GlobalSystem`
 (the march takes its piece transfers and node rows from it).
@@ -43,7 +47,7 @@ __all__ = ["solve_states", "iter_states", "solve_states_splu", "log_determinant"
            "march_supported", "CHUNK", "MEMORY", "GROWTH"]
 
 CHUNK = 256               #: largest number of frequencies processed at once
-MEMORY = 256 * 2 ** 20    #: bytes of stored factors per chunk (bounds the chunk for big models)
+MEMORY = 256 * 2 ** 20    #: bytes of stored bases, factors and states per chunk (bounds the chunk)
 #: Re-orthonormalise the basis before its condition number can exceed exp(GROWTH):
 #: a piece grows it by at most exp(2 max|lambda| h) (the closed-form bound of the
 #: sub-segmentation), a point transfer ``S (I + N)`` by at most (1 + |N|)^2.  With
