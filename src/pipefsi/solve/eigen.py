@@ -58,6 +58,7 @@ _EDGE_MARGIN = 0.08                   # eigenvalues closer to a vertical edge (x
 _EDGE_CLEARANCE = 0.15                # outward moves of the band ends (x width)
 _RANK_GAP = 1e-2                      # singular-value ratio that calls for a strict recount
 _CLUSTER_TOL = 1e-3                   # approximations this close (x cell width) refine together
+_MAX_ROUNDS = 8                       # re-layouts of cells whose refinement failed
 
 
 def _parity(p: np.ndarray) -> int:
@@ -98,6 +99,19 @@ class _NearLevel(_NearEigenvalue):
     """An eigenvalue near a horizontal edge between stacked cells."""
 
 
+class _IsolationFailure(SolverError):
+    """No counted circle confirms a group of pass-1 approximations.
+
+    ``members`` are their indices: pass 1 left them too inaccurate (or
+    spurious), so the cells they came from are laid out again, finer.
+    """
+
+    def __init__(self, z: complex, members: list[int]) -> None:
+        super().__init__(f"could not isolate the eigenvalue(s) near {z.real / (2 * math.pi):.6g} Hz")
+        self.z = z
+        self.members = members
+
+
 @dataclass
 class _EdgeData:
     winding: float        # phase change along the edge
@@ -118,6 +132,7 @@ class _Sampler:
         self.n_lu = 0
         self._phase: dict[complex, float] = {}
         self._edges: dict[tuple, _EdgeData] = {}
+        self.memo: dict[tuple, object] = {}   #: refinement results, reused when a round is repeated
 
     def lus(self, zs):
         zs = np.atleast_1d(np.asarray(zs, dtype=complex))
@@ -286,6 +301,13 @@ def _circle(s: _Sampler, c: complex, r: float, k: int):
     below ``pi/2`` when every other eigenvalue lies 10 or more radii away; a
     larger step is reported as count -1 (the circle is not clean).
     """
+    key = ("circle", complex(c), float(r), int(k))
+    if key not in s.memo:
+        s.memo[key] = _circle_eval(s, c, r, k)
+    return s.memo[key]
+
+
+def _circle_eval(s: _Sampler, c: complex, r: float, k: int):
     if k > s.V.shape[1] - 2:
         return -1, None, None   # more eigenvalues than probing columns can resolve
     n = max(16, 8 * k)
@@ -368,8 +390,12 @@ def _refine(s: _Sampler, approx: np.ndarray, vecs: list[np.ndarray], width: floa
         if len(members) == 1:
             i = members[0]
             lam1 = approx[i:i + 1].real.astype(complex) if s.real else approx[i:i + 1]
-            x1 = _polish_vectors(s, lam1, vecs[i][:, None])
-            if _residual(s, complex(lam1[0]), x1[:, 0]) < 1e-12:
+            key = ("single", complex(lam1[0]))
+            if key not in s.memo:
+                x1 = _polish_vectors(s, lam1, vecs[i][:, None])
+                s.memo[key] = (x1, _residual(s, complex(lam1[0]), x1[:, 0]))
+            x1, res1 = s.memo[key]
+            if res1 < 1e-12:
                 unclaimed.discard(i)
                 circles.append((complex(lam1[0]), 0.0))
                 yield lam1, x1
@@ -393,8 +419,7 @@ def _refine(s: _Sampler, approx: np.ndarray, vecs: list[np.ndarray], width: floa
             if r >= limit:
                 break
         if found is None:
-            raise SolverError(f"could not isolate the eigenvalue(s) near "
-                              f"{c.real / (2 * math.pi):.6g} Hz")
+            raise _IsolationFailure(c, members)
         c, r, inside, lam, X = found
         for _ in range(4):
             c_new = centre(np.mean(lam))
@@ -585,128 +610,166 @@ def eigenvalues_in_band(system: GlobalSystem, omega_lo: float, omega_hi: float, 
     pending = [make_cell(a, b) for a, b in zip(edges[:-1], edges[1:])]
     done: list[tuple[_Cell, int, np.ndarray]] = []
     moves = 0
-    while pending:
-        cell = pending[0]
-        last_lam: np.ndarray = np.zeros(0, dtype=complex)
-        try:
-            parts = []
-            negative = False
-            for sub in cell.stack(damped):
-                ks, A0, A1 = _cell_moments(s, sub)
-                if ks < 0:
-                    if cell.strict:
-                        raise SolverError(f"negative eigenvalue count {ks} in [{cell.x0 / 2 / math.pi:.6g}, "
-                                          f"{cell.x1 / 2 / math.pi:.6g}] Hz")
-                    negative = True   # a phase step was aliased: count again, strictly
-                    break
-                parts.append((sub, ks, A0, A1))
-            if negative:
-                pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=True,
-                                   shift=cell.shift, tries=cell.tries)
-                continue
-            k = sum(p[1] for p in parts)
-            if k > _MAX_CELL_COUNT:
-                if cell.x1 - cell.x0 < 1e-4 * width0:
-                    raise SolverError(
-                        f"{k} eigenvalues within {(cell.x1 - cell.x0) / (2 * math.pi):.3g} Hz near "
-                        f"{cell.x0 / (2 * math.pi):.6g} Hz: more than {_MAX_CELL_COUNT} coincident "
-                        "natural frequencies are not supported")
-                mid = 0.5 * (cell.x0 + cell.x1)
-                pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
-                continue
-            lam_parts, vec_parts = [], []
-            recount = False
-            unexplained = False
-            w = cell.x1 - cell.x0
-            for sub, ks, A0, A1 in parts:
-                if ks or not cell.strict:
-                    sv = np.linalg.svd(A0, compute_uv=False)
-                    rank_hint = int(np.sum(sv > _RANK_GAP * sv[0])) if sv[0] > 0 else 0
-                    if rank_hint > ks and not cell.strict:
-                        log.debug("strict recount of [%g, %g]: rank %d > count %d",
-                                  cell.x0, cell.x1, rank_hint, ks)
-                        recount = True
+    rounds = 0
+    while True:
+        while pending:
+            cell = pending[0]
+            last_lam: np.ndarray = np.zeros(0, dtype=complex)
+            try:
+                parts = []
+                negative = False
+                for sub in cell.stack(damped):
+                    ks, A0, A1 = _cell_moments(s, sub)
+                    if ks < 0:
+                        if cell.strict:
+                            raise SolverError(f"negative eigenvalue count {ks} in [{cell.x0 / 2 / math.pi:.6g}, "
+                                              f"{cell.x1 / 2 / math.pi:.6g}] Hz")
+                        negative = True   # a phase step was aliased: count again, strictly
                         break
-                    if rank_hint > ks:
-                        # the count stands: an eigenvalue outside, close to an edge,
-                        # pollutes the moments; move the edge away from the nearest known one
-                        known = [z for _, _, lam_d, _ in done for z in lam_d]
-                        near = [z for z in known if min(abs(z.real - cell.x0), abs(z.real - cell.x1))
-                                < min(_EDGE_CLEARANCE, 0.5 / (ks + 1)) * w]
-                        if near and moves < 50:
-                            raise _NearEigenvalue(min(near, key=lambda z: min(
-                                abs(z.real - cell.x0), abs(z.real - cell.x1))))
-                        unexplained = True
-                if ks:
-                    c = complex(0.5 * (sub.x0 + sub.x1), 0.0 if s.real else 0.5 * (sub.y0 + sub.y1))
-                    rad = 0.5 * abs(complex(sub.x1 - sub.x0, sub.y1 - sub.y0))
-                    lam_s, vec_s, _ = _beyn_from_moments(A0, (A1 - c * A0) / rad, ks, c, rad)
-                    last_lam = lam_s
-                    if np.any(lam_s.imag < -1e-6 * np.abs(lam_s)):
-                        unexplained = True  # a passive model has no growing modes: a spoilt quadrature
-                    # clearance relative to the cell, or to the mean spacing in dense spectra
-                    margin = min(_EDGE_MARGIN, 0.3 / (ks + 1)) * w
-                    for z in lam_s:
-                        if abs(z.real - cell.x0) < margin or abs(z.real - cell.x1) < margin:
-                            raise _NearEigenvalue(z)
-                        hm = _EDGE_MARGIN * (sub.y1 - sub.y0)
-                        inner_edge = ((sub.y0 > cell.y0 and abs(z.imag - sub.y0) < hm)
-                                      or (sub.y1 < cell.y1 and abs(z.imag - sub.y1) < hm))
-                        if inner_edge or not sub.contains(z):
-                            if cell.x0 <= z.real < cell.x1 and cell.y0 <= z.imag < cell.y1:
-                                raise _NearLevel(z)
-                            raise _NearEigenvalue(z)
-                    lam_parts.append(lam_s)
-                    vec_parts.append(vec_s)
-            if recount:
-                pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=True, shift=cell.shift)
-                continue
-            if unexplained and moves < 60:
-                # moments spoilt by an eigenvalue near an edge we cannot name: shift the
-                # levels of a stacked column, else halve the column
-                moves += 1
-                if len(parts) > 1 and cell.tries < 2:
+                    parts.append((sub, ks, A0, A1))
+                if negative:
                     pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=True,
-                                       shift=(cell.shift + 0.29) % 0.8 - 0.4, tries=cell.tries + 1)
-                elif w > 1e-3 * width0:
-                    mid = cell.x0 + 0.47 * w
-                    pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
-                else:
-                    unexplained = False
-                if unexplained:
+                                       shift=cell.shift, tries=cell.tries)
                     continue
-            lam = np.concatenate(lam_parts) if lam_parts else np.zeros(0, dtype=complex)
-            vecs = (np.concatenate(vec_parts, axis=1) if vec_parts
-                    else np.zeros((s.system.size, 0), dtype=complex))
-        except _NearLevel:
-            # an eigenvalue sits on a level between stacked cells: shift the levels
-            moves += 1
-            if moves > 100:
-                raise SolverError("could not place contours away from eigenvalues") from None
-            pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=cell.strict,
-                               shift=(cell.shift + 0.29) % 0.8 - 0.4, tries=cell.tries)
-            continue
-        except _NearEigenvalue as exc:
-            moves += 1
-            if moves > 200:
-                raise SolverError("could not place contours away from eigenvalues") from None
-            known = [z for _, _, lam_d, _ in done for z in lam_d] + list(last_lam)
-            w = cell.x1 - cell.x0
-            if moves % 6 == 5 and w > 1e-3 * width0:
-                # edges keep landing next to eigenvalues (a dense spectrum): halve the
-                # cell at a gap, which also halves the clearance it needs
-                mid = _best_cut(0.5 * (cell.x0 + cell.x1), cell.x0 + 0.3 * w, cell.x1 - 0.3 * w, known)
-                pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
+                k = sum(p[1] for p in parts)
+                if k > _MAX_CELL_COUNT:
+                    if cell.x1 - cell.x0 < 1e-4 * width0:
+                        raise SolverError(
+                            f"{k} eigenvalues within {(cell.x1 - cell.x0) / (2 * math.pi):.3g} Hz near "
+                            f"{cell.x0 / (2 * math.pi):.6g} Hz: more than {_MAX_CELL_COUNT} coincident "
+                            "natural frequencies are not supported")
+                    mid = 0.5 * (cell.x0 + cell.x1)
+                    pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
+                    continue
+                lam_parts, vec_parts = [], []
+                recount = False
+                unexplained = False
+                w = cell.x1 - cell.x0
+                for sub, ks, A0, A1 in parts:
+                    if ks or not cell.strict:
+                        sv = np.linalg.svd(A0, compute_uv=False)
+                        rank_hint = int(np.sum(sv > _RANK_GAP * sv[0])) if sv[0] > 0 else 0
+                        if rank_hint > ks and not cell.strict:
+                            log.debug("strict recount of [%g, %g]: rank %d > count %d",
+                                      cell.x0, cell.x1, rank_hint, ks)
+                            recount = True
+                            break
+                        if rank_hint > ks:
+                            # the count stands: an eigenvalue outside, close to an edge,
+                            # pollutes the moments; move the edge away from the nearest known one
+                            known = [z for _, _, lam_d, _ in done for z in lam_d]
+                            near = [z for z in known if min(abs(z.real - cell.x0), abs(z.real - cell.x1))
+                                    < min(_EDGE_CLEARANCE, 0.5 / (ks + 1)) * w]
+                            if near and moves < 50:
+                                raise _NearEigenvalue(min(near, key=lambda z: min(
+                                    abs(z.real - cell.x0), abs(z.real - cell.x1))))
+                            unexplained = True
+                    if ks:
+                        c = complex(0.5 * (sub.x0 + sub.x1), 0.0 if s.real else 0.5 * (sub.y0 + sub.y1))
+                        rad = 0.5 * abs(complex(sub.x1 - sub.x0, sub.y1 - sub.y0))
+                        lam_s, vec_s, _ = _beyn_from_moments(A0, (A1 - c * A0) / rad, ks, c, rad)
+                        last_lam = lam_s
+                        if np.any(lam_s.imag < -1e-6 * np.abs(lam_s)):
+                            unexplained = True  # a passive model has no growing modes: a spoilt quadrature
+                        # clearance relative to the cell, or to the mean spacing in dense spectra
+                        margin = min(_EDGE_MARGIN, 0.3 / (ks + 1)) * w
+                        for z in lam_s:
+                            if abs(z.real - cell.x0) < margin or abs(z.real - cell.x1) < margin:
+                                raise _NearEigenvalue(z)
+                            hm = _EDGE_MARGIN * (sub.y1 - sub.y0)
+                            inner_edge = ((sub.y0 > cell.y0 and abs(z.imag - sub.y0) < hm)
+                                          or (sub.y1 < cell.y1 and abs(z.imag - sub.y1) < hm))
+                            if inner_edge or not sub.contains(z):
+                                if cell.x0 <= z.real < cell.x1 and cell.y0 <= z.imag < cell.y1:
+                                    raise _NearLevel(z)
+                                raise _NearEigenvalue(z)
+                        lam_parts.append(lam_s)
+                        vec_parts.append(vec_s)
+                if recount:
+                    pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=True, shift=cell.shift)
+                    continue
+                if unexplained and moves < 60:
+                    # moments spoilt by an eigenvalue near an edge we cannot name: shift the
+                    # levels of a stacked column, else halve the column
+                    moves += 1
+                    if len(parts) > 1 and cell.tries < 2:
+                        pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=True,
+                                           shift=(cell.shift + 0.29) % 0.8 - 0.4, tries=cell.tries + 1)
+                    elif w > 1e-3 * width0:
+                        mid = cell.x0 + 0.47 * w
+                        pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
+                    else:
+                        unexplained = False
+                    if unexplained:
+                        continue
+                lam = np.concatenate(lam_parts) if lam_parts else np.zeros(0, dtype=complex)
+                vecs = (np.concatenate(vec_parts, axis=1) if vec_parts
+                        else np.zeros((s.system.size, 0), dtype=complex))
+            except _NearLevel:
+                # an eigenvalue sits on a level between stacked cells: shift the levels
+                moves += 1
+                if moves > 100:
+                    raise SolverError("could not place contours away from eigenvalues") from None
+                pending[0] = _Cell(cell.x0, cell.x1, cell.y0, cell.y1, strict=cell.strict,
+                                   shift=(cell.shift + 0.29) % 0.8 - 0.4, tries=cell.tries)
                 continue
-            _move_edge(pending, done, exc.z, make_cell, floor, known)
-            continue
-        pending.pop(0)
-        done.append((cell, k, lam, vecs))
-    done.sort(key=lambda ck: ck[0].x0)
-    approx = np.array([z for _, _, lam, _ in done for z in lam], dtype=complex)
-    approx_vecs = [x for _, _, _, X in done for x in X.T]
+            except _NearEigenvalue as exc:
+                moves += 1
+                if moves > 200:
+                    raise SolverError("could not place contours away from eigenvalues") from None
+                known = [z for _, _, lam_d, _ in done for z in lam_d] + list(last_lam)
+                w = cell.x1 - cell.x0
+                if moves % 6 == 5 and w > 1e-3 * width0:
+                    # edges keep landing next to eigenvalues (a dense spectrum): halve the
+                    # cell at a gap, which also halves the clearance it needs
+                    mid = _best_cut(0.5 * (cell.x0 + cell.x1), cell.x0 + 0.3 * w, cell.x1 - 0.3 * w, known)
+                    pending[:1] = [make_cell(cell.x0, mid), make_cell(mid, cell.x1)]
+                    continue
+                _move_edge(pending, done, exc.z, make_cell, floor, known)
+                continue
+            pending.pop(0)
+            done.append((cell, k, lam, vecs))
+        done.sort(key=lambda ck: ck[0].x0)
+        approx = np.array([z for _, _, lam, _ in done for z in lam], dtype=complex)
+        approx_vecs = [x for _, _, _, X in done for x in X.T]
+        owner = [ci for ci, (_, _, lam, _) in enumerate(done) for _ in lam]
+        found: list[tuple[np.ndarray, np.ndarray]] = []
+        failure: _IsolationFailure | None = None
+        try:
+            for lam_g, X_g in _refine(s, approx, approx_vecs, width0, floor):
+                found.append((lam_g, X_g))
+        except _IsolationFailure as exc:
+            failure = exc
+        refined = np.array([z for lam_g, _ in found for z in lam_g], dtype=complex)
+        if s.real:
+            refined = refined.real.astype(complex)
+        # Each cell must hold exactly as many refined eigenvalues as it counted:
+        # a poor pass-1 approximation can lead a circle to an eigenvalue of another
+        # cell (or outside every cell) while one of its own is never found.
+        bad = set() if failure is None else {owner[i] for i in failure.members}
+        for ci, (c, k, _, _) in enumerate(done):
+            inside = int(np.count_nonzero((refined.real >= c.x0) & (refined.real < c.x1)
+                                          & (refined.imag >= c.y0) & (refined.imag < c.y1)))
+            if inside != k and (failure is None or inside > k):
+                bad.add(ci)   # (after a failure, cells still short may be waiting for the rest)
+        if not bad:
+            break
+        rounds += 1
+        known = list(refined) + list(approx)
+        for ci in sorted(bad, reverse=True):
+            c = done.pop(ci)[0]
+            w = c.x1 - c.x0
+            if rounds > _MAX_ROUNDS or w <= 1e-3 * width0:
+                if failure is not None:
+                    raise SolverError(str(failure)) from None
+                raise SolverError(f"the eigenvalues found in [{c.x0 / (2 * math.pi):.6g}, "
+                                  f"{c.x1 / (2 * math.pi):.6g}] Hz do not match its count")
+            log.debug("round %d: re-solving [%g, %g] in halves", rounds, c.x0, c.x1)
+            mid = _best_cut(0.5 * (c.x0 + c.x1), c.x0 + 0.3 * w, c.x1 - 0.3 * w, known)
+            pending += [make_cell(c.x0, mid), make_cell(mid, c.x1)]
+        pending.sort(key=lambda c: c.x0)
     out_l, out_x, out_r, out_c = [], [], [], []
-    for gi, (lam, X) in enumerate(_refine(s, approx, approx_vecs, width0, floor)):
+    for gi, (lam, X) in enumerate(found):
         X = _polish_vectors(s, lam, X)
         if s.real:
             lam = lam.real.astype(complex)  # conservative model: eigenvalues are real
