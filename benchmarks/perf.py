@@ -81,7 +81,16 @@ def machine() -> dict:
                 break
     except OSError:
         pass
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", "src"],
+                               capture_output=True, text=True).stdout.split()
+        dirty = [d for d in dirty if d.startswith("src/")]
+    except OSError:
+        head, dirty = "unknown", []
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "git": head + (f" with uncommitted changes in {', '.join(dirty)}" if dirty else ""),
             "numpy": np.__version__, "scipy": scipy.__version__,
             "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
             "load": os.getloadavg()}
@@ -200,17 +209,22 @@ def bench_frf(quick: bool, log):
 
 
 def bench_linearity(quick: bool, log):
+    """Cost against model size (marginal cost from two sweep lengths) and sweep length."""
     rows = []
     ns = (10, 100, 1000) if quick else (10, 100, 1000, 10000)
     for n in ns:
-        nfreq = 100 if n >= 10000 else 1000
+        nf1, nf2 = (50, 100) if n >= 10000 else (500, 1000)
         t0 = time.perf_counter()
         model, excite, respond = chain_case(n)
         t_build = time.perf_counter() - t0
-        t, _ = frf_run(model, excite, respond, nfreq)
-        rows.append(dict(kind="elements", elements=n, freqs=nfreq, time=t, build=t_build))
-        log(f"  linear in elements: {n:6d} el, {nfreq} f: {t:.2f} s "
-            f"({t / (n * nfreq) * 1e6:.2f} us per element-frequency; model built in {t_build:.1f} s)")
+        t1, _ = frf_run(model, excite, respond, nf1)
+        t2, _ = frf_run(model, excite, respond, nf2)
+        marginal = (t2 - t1) / (n * (nf2 - nf1))
+        rows.append(dict(kind="elements", elements=n, freqs=nf2, time=t2, build=t_build,
+                         marginal=marginal, setup=max(0.0, t1 - marginal * n * nf1)))
+        log(f"  linear in elements: {n:6d} el: {nf1} f {t1:.2f} s, {nf2} f {t2:.2f} s -> "
+            f"{marginal * 1e6:.2f} us per element-frequency, set-up {rows[-1]['setup']:.2f} s "
+            f"(model built in {t_build:.1f} s)")
     model, excite, respond = chain_case(100)
     for nfreq in ((100, 1000) if quick else (100, 1000, 10000)):
         t, _ = frf_run(model, excite, respond, nfreq)
@@ -509,21 +523,21 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
             b = now[0]["time"] / now[0]["freqs"]
             L.append(f"| {r['model']} | {a * 1e3:.3g} | {b * 1e3:.3g} | {a / b:.1f}× |")
     L.append("\n### Cost linear in elements and frequencies\n")
-    L.append("| elements | frequencies | time [s] | µs per element-frequency |")
-    L.append("|---|---|---|---|")
+    L.append("3-D chains; *marginal* = (t(n2) − t(n1)) / (elements × (n2 − n1)) from two sweep "
+             "lengths n1 < n2 (the set-up — building the system and the march plan — drops "
+             "out); *set-up* = what remains of t(n1).\n")
+    L.append("| elements | frequencies | time [s] | µs per element-frequency, total | "
+             "µs per element-frequency, marginal | set-up [s] |")
+    L.append("|---|---|---|---|---|---|")
     for r in lin_rows:
-        L.append(f"| {r['elements']} | {r['freqs']} | {fmt_t(r['time'])} | "
-                 f"{r['time'] / (r['elements'] * r['freqs']) * 1e6:.3g} |")
-    per_el = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "elements"]
-    per_f = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "frequencies"]
-    L.append(f"\nAcross {min(r['elements'] for r in lin_rows if r['kind'] == 'elements')}–"
-             f"{max(r['elements'] for r in lin_rows if r['kind'] == 'elements')} elements the cost per "
-             f"element-frequency varies by a factor {max(per_el) / min(per_el):.2f}; across "
-             f"{min(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')}–"
-             f"{max(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} frequencies by "
-             f"{max(per_f) / min(per_f):.2f} (small sweeps pay the set-up; chunks of "
-             f"{frf.CHUNK} frequencies at most, fewer for big models so that the stored factors "
-             f"stay below {frf.MEMORY // 2 ** 20} MiB).\n")
+        tot = r["time"] / (r["elements"] * r["freqs"]) * 1e6
+        marg = f"{r['marginal'] * 1e6:.3g}" if "marginal" in r else "—"
+        setup = f"{r['setup']:.2f}" if "setup" in r else "—"
+        L.append(f"| {r['elements']} | {r['freqs']} | {fmt_t(r['time'])} | {tot:.3g} | {marg} | "
+                 f"{setup} |")
+    L.append(f"\nChunks of {frf.CHUNK} frequencies at most, fewer for big models so that the "
+             f"stored bases, factors and states stay below {frf.MEMORY // 2 ** 20} MiB; the "
+             f"10^4-element chain keeps only block-end bases (twice the forward work).\n")
     L.append("## 2. Naive baselines\n")
     L.append("`benchmarks/naive.py`, written from PHYSICS.md: `A(ω)` typed in from the field "
              "equations (section coefficients from `pipefsi.elements.straight.line_properties`), "
@@ -596,7 +610,8 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
     L.append("## 6. Targets\n")
     L.append(targets_text(naive_rows, lin_rows, modes_rows, mem, eig))
     L.append("## Machine and run\n")
-    L.append(f"CPU {info['cpu']}, {info['cores']} cores (shared with other jobs), Python "
+    L.append(f"Code: commit {info['git']}. "
+             f"CPU {info['cpu']}, {info['cores']} cores (shared with other jobs), Python "
              f"{info['python']}, NumPy {info['numpy']}, SciPy {info['scipy']}, BLAS threads "
              f"{info['blas_threads']}. Load average at the start "
              f"{' / '.join(f'{x:.1f}' for x in info['load'])}, at the end "
@@ -627,7 +642,7 @@ def targets_text(naive_rows, lin_rows, modes_rows, mem, eig=None) -> str:
                   "one 14×14 product per element-frequency, i.e. compiled kernels (Numba or C) "
                   "for the per-piece step and the orthonormalisation, or fewer stations "
                   "(longer sub-segments for the forced response)."))
-    per_el = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "elements"]
+    per_el = [r["marginal"] for r in lin_rows if r["kind"] == "elements"]
     per_f = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows if r["kind"] == "frequencies"]
     big_f = [r["time"] / (r["elements"] * r["freqs"]) for r in lin_rows
              if r["kind"] == "frequencies" and r["freqs"] >= 1000]
@@ -635,15 +650,16 @@ def targets_text(naive_rows, lin_rows, modes_rows, mem, eig=None) -> str:
     spread_f = max(big_f) / min(big_f) if big_f else 1.0
     ok = spread_el <= 2.5 and spread_f <= 2.5
     out.append(f"* **Cost linear in elements and frequencies: {'met' if ok else 'not met'}** "
-               f"(cost per element-frequency {min(per_el) * 1e6:.3g}–{max(per_el) * 1e6:.3g} µs, a "
-               f"factor {spread_el:.2f}, from {min(r['elements'] for r in lin_rows)} to "
+               f"(marginal cost per element-frequency {min(per_el) * 1e6:.3g}–"
+               f"{max(per_el) * 1e6:.3g} µs, a factor {spread_el:.2f}, from "
+               f"{min(r['elements'] for r in lin_rows)} to "
                f"{max(r['elements'] for r in lin_rows)} elements — the largest model keeps only "
-               f"block-end bases and marches each block twice; {min(per_f) * 1e6:.3g}–"
-               f"{max(per_f) * 1e6:.3g} µs from "
+               f"block-end bases and marches each block twice; total cost "
+               f"{min(per_f) * 1e6:.3g}–{max(per_f) * 1e6:.3g} µs per element-frequency from "
                f"{min(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} to "
                f"{max(r['freqs'] for r in lin_rows if r['kind'] == 'frequencies')} frequencies, "
                f"a factor {spread_f:.2f} from 10^3 on; a 100-frequency sweep carries the fixed "
-               f"set-up).")
+               f"set-up). Criterion used here: both factors at most 2.5.")
     s1 = [r for r in modes_rows if r["which"] == "system1" and r["fmax"] == 1000.0]
     if s1:
         try:
