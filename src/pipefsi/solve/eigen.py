@@ -22,6 +22,13 @@ Pipeline (PHYSICS.md sec. 7; research/numerics.md sec. 2):
    confirms the multiplicity.  One step of shifted inverse iteration
    cleans the eigenvectors, and every pair is checked by its relative
    residual ``|G x| / (|G|_1 |x|)``.
+5. Every cell must then hold exactly as many refined eigenvalues as it
+   counted.  Pass-1 approximations can be poor -- in a crowded cell an
+   eigenvalue a few percent of the width from an edge spoils the quadrature
+   of all of them -- and a poor one either finds no confirming circle or
+   leads its circle to an eigenvalue of another cell.  Either way the
+   cells concerned are cut in halves at a spectral gap and solved again
+   (circles already confirmed are reused), at most ``_MAX_ROUNDS`` times.
 
 For undamped models ``G(conj z) = conj G(z)``: eigenvalues are real and
 only the upper half of every contour is evaluated (the lower half follows
