@@ -59,7 +59,13 @@ def _loss_factor_frame(eta: float) -> pf.Model:
     return pf.Model(fl, nodes, [pf.Pipe("P1", "A", "B", sec), pf.Pipe("P2", "B", "C", sec)])
 
 
-def test_spoilt_pass1_approximation_is_solved_again(monkeypatch, caplog):
+@pytest.fixture(scope="module")
+def undamped_frame_omega() -> np.ndarray:
+    """Eigenvalues [rad/s] of the undamped frame below 900 Hz."""
+    return pf.natural_frequencies(_loss_factor_frame(0.0), f_max=900.0).omega.values
+
+
+def test_spoilt_pass1_approximation_is_solved_again(monkeypatch, caplog, undamped_frame_omega):
     """Stress seed 9: a cell with 9 eigenvalues, one 4 % of its width from an
     edge, gave pass-1 approximations off by up to 3.5 Hz (one spurious), so no
     counted circle could confirm them ("could not isolate").  Such a cell is now
@@ -68,7 +74,7 @@ def test_spoilt_pass1_approximation_is_solved_again(monkeypatch, caplog):
     time that cell is evaluated; the result must still be complete and exact:
     the damped eigenvalues equal the undamped ones times sqrt(1 + 0.05 j)
     (rtol 1e-9, as in test_damping: refined eigenvalues agree to ~1e-13)."""
-    w0 = pf.natural_frequencies(_loss_factor_frame(0.0), f_max=900.0).omega.values
+    w0 = undamped_frame_omega
     orig = eigen._beyn_from_moments
     spoilt: list[tuple[complex, float]] = []
 
@@ -89,6 +95,36 @@ def test_spoilt_pass1_approximation_is_solved_again(monkeypatch, caplog):
     assert w1.size == w0.size > 5
     np.testing.assert_allclose(w1, w0 * np.sqrt(1 + 0.05j), rtol=1e-9)
 
+
+
+def test_refined_eigenvalue_in_the_wrong_cell_is_caught(monkeypatch, caplog, undamped_frame_omega):
+    """A circle led by a poor approximation may confirm an eigenvalue of another
+    cell (or of none), while one of the cell's own is never found; only the
+    per-cell check (each cell holds exactly its count) can tell.  Here the first
+    refinement moves one refined eigenvalue up by 2.5 initial cell widths (into
+    another cell: cells are at most about twice that wide); the check must
+    reject the round and the final result be exact (rtol 1e-9 against the
+    sqrt(1 + j eta) scaling, as above)."""
+    w0 = undamped_frame_omega
+    orig = eigen._refine
+    calls = []
+
+    def misplace(s, approx, vecs, width, floor):
+        calls.append(1)
+        moved = False
+        for lam, X in orig(s, approx, vecs, width, floor):
+            if len(calls) == 1 and not moved and lam.size == 1:
+                lam = lam + 2.5 * width
+                moved = True
+            yield lam, X
+
+    monkeypatch.setattr(eigen, "_refine", misplace)
+    with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
+        ds = pf.natural_frequencies(_loss_factor_frame(0.05), f_max=900.0)
+    assert len(calls) >= 2 and any("re-solving" in r.getMessage() for r in caplog.records)
+    w1 = ds.omega.values
+    assert w1.size == w0.size > 5
+    np.testing.assert_allclose(w1, w0 * np.sqrt(1 + 0.05j), rtol=1e-9)
 
 @pytest.mark.slow
 def test_dense_damped_spectrum_any_band_end():
