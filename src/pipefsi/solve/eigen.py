@@ -306,7 +306,8 @@ def _circle(s: _Sampler, c: complex, r: float, k: int):
     Returns ``(count, lam, X)``; ``lam, X`` are None unless the count is ``k``.
     The nodes (``>= 8`` per enclosed eigenvalue, at least 16) keep phase steps
     below ``pi/2`` when every other eigenvalue lies 10 or more radii away; a
-    larger step is reported as count -1 (the circle is not clean).
+    larger step is reported as count -1 (the circle is not clean).  Results
+    are cached per ``(c, r, k)`` in ``s.memo`` (a repeated round reuses them).
     """
     key = ("circle", complex(c), float(r), int(k))
     if key not in s.memo:
@@ -315,6 +316,7 @@ def _circle(s: _Sampler, c: complex, r: float, k: int):
 
 
 def _circle_eval(s: _Sampler, c: complex, r: float, k: int):
+    """:func:`_circle` without the cache (same arguments and result)."""
     if k > s.V.shape[1] - 2:
         return -1, None, None   # more eigenvalues than probing columns can resolve
     n = max(16, 8 * k)
