@@ -499,8 +499,11 @@ def write_report(path: Path, info, frf_rows, lin_rows, naive_rows, roof, prof, m
     L.append("## 1. Forced response: throughput\n")
     L.append("`pf.frequency_response` wall time (system set-up and response evaluation "
              "included), frequencies evenly spaced over 1–1000 Hz, one excitation, two "
-             "responses. *Previous* = the solver before this work (one `splu` per frequency "
-             "after assembling `G`), timed on fewer frequencies.\n")
+             "responses. *Previous* = the solver before this work, one `splu` per frequency "
+             "after assembling `G` (`frf.solve_states(..., method=\"splu\")`, solve only, on "
+             "fewer frequencies); it runs here with this work's faster assembly, so the gain "
+             "over the code before this work is larger than the speed-up column shows. Models "
+             "with loops use that same sparse-LU path.\n")
     L.append("| model | elements | stations | frequencies | solver | time [s] | frequencies/s | "
              "element-frequencies/s | µs per element-frequency |")
     L.append("|---|---|---|---|---|---|---|---|---|")

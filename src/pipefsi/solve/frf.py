@@ -112,8 +112,10 @@ def iter_states(system: GlobalSystem, omega: np.ndarray, rhs, progress=None, *,
     if plan is None:
         if method == "march":
             raise ValueError("the march needs a model without loops")
-        for i0 in range(0, n, CHUNK):
-            idx = np.arange(i0, min(i0 + CHUNK, n))
+        # the assembled data of a chunk, (k, nnz), stays cache-sized (16 MiB)
+        step = int(max(1, min(CHUNK, 2 ** 24 // (16 * max(system.nnz, 1)))))
+        for i0 in range(0, n, step):
+            idx = np.arange(i0, min(i0 + step, n))
             yield idx, _splu_chunk(system, omega[idx], rhs(omega[idx]))
             if progress is not None:
                 progress(int(idx[-1]) + 1, n)
