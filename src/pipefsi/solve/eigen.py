@@ -554,7 +554,14 @@ def _move_edge(pending: list[_Cell], done: list, z: complex, make_cell, floor: f
                 new = _best_cut(cell.x0, cell.x0, cell.x0 + 0.5 * w, known)
             pending[0] = make_cell(new, cell.x1)
     else:
-        if len(pending) > 1 and abs(pending[1].x0 - cell.x1) <= 1e-12 * w:
+        following = len(pending) > 1 and abs(pending[1].x0 - cell.x1) <= 1e-12 * w
+        nxt_done = [i for i, (c, *_) in enumerate(done) if abs(c.x0 - cell.x1) <= 1e-12 * w]
+        if nxt_done and not following:
+            # a cell being solved again has its right neighbour done already: that
+            # edge is shared, not the band's end, so the neighbour is redone with it
+            pending.insert(1, done.pop(nxt_done[0])[0])
+            following = True
+        if following:
             nxt = pending[1]
             lo, hi = cell.x0 + 0.25 * w, nxt.x1 - 0.25 * (nxt.x1 - nxt.x0)
             new = _best_cut(cell.x1, lo, hi, known)
@@ -739,6 +746,10 @@ def eigenvalues_in_band(system: GlobalSystem, omega_lo: float, omega_hi: float, 
             pending.pop(0)
             done.append((cell, k, lam, vecs))
         done.sort(key=lambda ck: ck[0].x0)
+        for (c0, *_), (c1, *_) in zip(done[:-1], done[1:]):
+            if c0.x1 > c1.x0 + 1e-12 * (c1.x1 - c1.x0):
+                raise SolverError(f"internal: cells [{c0.x0:g}, {c0.x1:g}] and [{c1.x0:g}, {c1.x1:g}] "
+                                  "rad/s overlap")
         approx = np.array([z for _, _, lam, _ in done for z in lam], dtype=complex)
         approx_vecs = [x for _, _, _, X in done for x in X.T]
         owner = [ci for ci, (_, _, lam, _) in enumerate(done) for _ in lam]
