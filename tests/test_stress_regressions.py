@@ -126,6 +126,28 @@ def test_refined_eigenvalue_in_the_wrong_cell_is_caught(monkeypatch, caplog, und
     assert w1.size == w0.size > 5
     np.testing.assert_allclose(w1, w0 * np.sqrt(1 + 0.05j), rtol=1e-9)
 
+
+def test_edge_shared_with_a_done_cell_moves_with_it():
+    """Stress seed 16 (f_max 1 kHz): a cell being solved again, whose right
+    neighbour was already done, took its right edge for the band's end and moved
+    it outward over the neighbour; both then counted the same eigenvalue (two
+    approximations, one eigenvalue: "could not isolate").  Now the shared edge
+    moves to a gap and the neighbour is redone with its new left edge: the cells
+    still tile the band without overlap or hole."""
+    def make_cell(a, b):
+        return eigen._Cell(a, b, -0.5 * (b - a), 0.5 * (b - a))
+
+    done = [(make_cell(0.0, 10.0), 1, np.array([5.0 + 0j]), np.zeros((3, 1))),
+            (make_cell(20.0, 30.0), 1, np.array([25.0 + 0j]), np.zeros((3, 1)))]
+    pending = [make_cell(10.0, 20.0)]
+    eigen._move_edge(pending, done, 19.9 + 0.1j, make_cell, 1e-3, [13.0 + 0j, 25.0 + 0j])
+    cells = sorted([c for c, *_ in done] + pending, key=lambda c: c.x0)
+    assert [c.x0 for c in cells][0] == 0.0 and cells[-1].x1 == 30.0
+    for a, b in zip(cells[:-1], cells[1:]):
+        assert a.x1 == b.x0
+    moved = [c for c in cells if c.x0 < 19.9 < c.x1]
+    assert moved and min(abs(19.9 - moved[0].x0), abs(moved[0].x1 - 19.9)) > 0.5
+
 @pytest.mark.slow
 def test_dense_damped_spectrum_any_band_end():
     """Once: edges oscillated between two close eigenvalues (500 Hz) or crept
