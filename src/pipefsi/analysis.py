@@ -235,6 +235,28 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
                           position=np.array(pos), states=np.stack(st, axis=1))
 
 
+def excitation_and_responses(excite: str, respond: str | Sequence[str], what: str):
+    """Check an excitation ``NODE:DOF`` and response locations (shared by the
+    frequency- and time-domain analyses).
+
+    Returns
+    -------
+    responses : list of str
+    units : dict location -> (unit, long name)
+    dof : str
+        The excited degree of freedom.
+    """
+    responses = [respond] if isinstance(respond, str) else list(respond)
+    if not responses:
+        raise ModelError(f"{what}: give at least one response location")
+    units = {r: quantity_units(r) for r in responses}
+    _, s, dof = parse_location(excite)
+    if dof not in _EXCITE_UNITS or s is not None:
+        raise ModelError(f"excitation {excite!r}: expected NODE:DOF with DOF one of "
+                         f"{', '.join(_EXCITE_UNITS)}")
+    return responses, units, dof
+
+
 def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: str,
                        respond: str | Sequence[str], *,
                        progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
@@ -266,14 +288,7 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
     f = np.atleast_1d(np.asarray(f, dtype=float))
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
         raise ModelError("frequency_response: f must be a non-empty 1-D array of frequencies >= 0 Hz")
-    responses = [respond] if isinstance(respond, str) else list(respond)
-    if not responses:
-        raise ModelError("frequency_response: give at least one response location")
-    units = {r: quantity_units(r) for r in responses}
-    name, s, dof = parse_location(excite)
-    if dof not in _EXCITE_UNITS or s is not None:
-        raise ModelError(f"excitation {excite!r}: expected NODE:DOF with DOF one of "
-                         f"{', '.join(_EXCITE_UNITS)}")
+    responses, units, dof = excitation_and_responses(excite, respond, "frequency_response")
     omega = 2 * np.pi * f
     system = GlobalSystem(model, float(omega.max()) if omega.size else 1.0)
     system.rhs(omega[:1] if omega[0] > 0 else omega[-1:], excite)  # validate early

@@ -19,7 +19,6 @@ into frequencies with :func:`frf_peaks`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 

@@ -32,7 +32,7 @@ import xarray as xr
 
 from ..errors import ModelError, PipefsiError
 from ..model import Model
-from .params import (SI_UNITS, grid_points, latin_hypercube_points, parse_values, path_kind,
+from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_kind,
                      random_points)
 from .tracking import mac_vectors, track
 
@@ -118,7 +118,7 @@ def _points(model, params, sampling, n, seed, free_names=False):
             continue
         kinds[path] = path_kind(path)
         try:                                                 # the path exists in this model
-            model.replace(path, _probe_value(model, path))
+            model.replace(path, current_value(model, path))
         except ModelError as exc:
             msg = str(exc)
             raise ModelError(msg if msg.startswith("parameter") else
@@ -151,16 +151,6 @@ def _points(model, params, sampling, n, seed, free_names=False):
         bounds[path] = (float(arr.min()), float(arr.max()))
     pts = (random_points if sampling == "random" else latin_hypercube_points)(bounds, int(n), seed)
     return pts, None, kinds
-
-
-def _probe_value(model, path):
-    from .params import current_value
-    try:
-        return current_value(model, path)
-    except ModelError as exc:
-        msg = str(exc)
-        raise ModelError(msg if msg.startswith("parameter") else f"parameter '{path}': {msg}") \
-            from None
 
 
 # ---------------------------------------------------------------- dataset

@@ -21,12 +21,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import xarray as xr
 
-from ..analysis import _EXCITE_UNITS
+from ..analysis import _EXCITE_UNITS, excitation_and_responses
 from ..errors import ModelError
 from ..model import Model
-from ..quantities import evaluate, quantity_units
+from ..quantities import evaluate
 from ..solve.frf import solve_states
-from ..solve.system import GlobalSystem, parse_location
+from ..solve.system import GlobalSystem
 from .nilt import NiltParameters, choose_parameters, invert
 from .signals import Signal, parse_signal
 
@@ -171,14 +171,7 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
         ``hysteretic_damping`` (1 if constant loss factors make the result
         slightly non-causal, see :func:`hysteretic_damping`).
     """
-    responses = [respond] if isinstance(respond, str) else list(respond)
-    if not responses:
-        raise ModelError("transient: give at least one response location")
-    units = {r: quantity_units(r) for r in responses}
-    _, s_el, dof = parse_location(excite)
-    if s_el is not None or dof not in _EXCITE_UNITS:
-        raise ModelError(f"excitation {excite!r}: expected NODE:DOF with DOF one of "
-                         f"{', '.join(_EXCITE_UNITS)}")
+    responses, units, dof = excitation_and_responses(excite, respond, "transient")
     sig = _signal(signal, float(amplitude))
     t_max = float(t_max)
     if dt is None:
