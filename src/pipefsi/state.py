@@ -40,7 +40,8 @@ import numpy as np
 
 __all__ = [
     "N_STATE", "STATE_NAMES", "STATE_UNITS", "U", "THETA", "F", "M", "P", "ZETA",
-    "NODE_DOFS", "EXCITATION_DOFS", "frame_rotation", "state_rotation",
+    "NODE_DOFS", "EXCITATION_DOFS", "END_DISPLACEMENTS", "END_FORCES", "END_FORCE_SIGN",
+    "N_END", "frame_rotation", "state_rotation", "end_rotation",
 ]
 
 N_STATE = 14
@@ -69,6 +70,20 @@ NODE_DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 #: Excitations accepted at a node: external force/moment components and the
 #: volume flow ``q`` injected from the node into the line (m^3/s).
 EXCITATION_DOFS = ("fx", "fy", "fz", "mx", "my", "mz", "q", "p")
+
+
+#: Per element end, the 7 state components that are node unknowns (equal at all
+#: ends meeting at a node): ``ux uy uz rx ry rz P``.
+END_DISPLACEMENTS = (0, 1, 2, 3, 4, 5, P)
+#: Their conjugates, the generalised forces ``g = (F, M, zeta)`` of an end.
+#: The pairs ``(u, F)``, ``(theta, M)`` and ``(P, zeta)`` are canonical (the
+#: field equations are Hamiltonian in them, so end stiffnesses are
+#: symmetric), and the node balance reads
+#: ``sum_start g(0) - sum_end g(l) + external = 0`` with the external force,
+#: moment and, in the P slot, ``zeta_out`` (liquid volume leaving the line).
+END_FORCES = (6, 7, 8, 9, 10, 11, ZETA)
+#: Node unknowns per element end.
+N_END = 7
 
 
 def frame_rotation(axis: np.ndarray) -> np.ndarray:
@@ -112,3 +127,15 @@ def state_rotation(R: np.ndarray) -> np.ndarray:
     Q[P, P] = 1.0
     Q[ZETA, ZETA] = 1.0
     return Q
+
+
+def end_rotation(R: np.ndarray) -> np.ndarray:
+    """7x7 matrix mapping local end unknowns ``(u, theta, P)`` to the global frame.
+
+    ``q_global = Qe @ q_local`` with ``Qe = blockdiag(R, R, 1)``.
+    """
+    Qe = np.zeros((N_END, N_END))
+    Qe[0:3, 0:3] = R
+    Qe[3:6, 3:6] = R
+    Qe[6, 6] = 1.0
+    return Qe

@@ -1,0 +1,887 @@
+"""The solver core: exact dynamic stiffness assembled on the nodes.
+
+Unknowns are 7 per node, ``q = (u, theta, P)`` in the global frame
+(:data:`pipefsi.state.END_DISPLACEMENTS`), less the restrained ones and the
+pressure of open ends, plus one liquid volume per accumulator and per
+orifice.  Every line element contributes its exact end stiffness
+(:mod:`pipefsi.elements.stiffness`), point components their polynomial
+terms, and the system
+
+    K(omega) q = f
+
+is the node balance of :mod:`pipefsi.state`: force and moment on each node,
+and in the P slot the liquid volume leaving the line there.
+
+* Accumulator (volume ``z_a`` into the gas, ``P = j omega Za z_a``) and
+  orifice (volume ``z_o`` through it, ``P_from - P_to = j omega Zo z_o``)
+  keep their volume as an unknown, so ``K`` has no poles of their own and
+  stays symmetric: the accumulator adds ``[[., -1], [-1, j omega Za]]`` on
+  ``(P, z_a)``, the orifice ``[[., ., -1], [., ., 1], [-1, 1, j omega Zo]]``
+  on ``(P_from, P_to, z_o)``.  The orifice is a massless rigid body: its two
+  nodes share their structural unknowns.
+* ``det G`` of the station-level system (every sub-segment's state an
+  unknown) equals ``det K * prod_e D_e`` up to a constant, ``D_e`` the
+  clamped-end determinant of each line segment (entire, its zeros the
+  segment's clamped resonances): :meth:`Factorisation.logdet` returns the
+  logarithm of the product, an entire function of ``omega``, for the
+  argument principle.
+* With ``interior=True`` every line element also gets a node at
+  ``INTERIOR_POINT`` of its length.  A mode in which every end of an element
+  is at rest (a clamped element between rigid supports, or a symmetric
+  split) is invisible in ``K^-1``; with the interior node it is not, unless
+  it also vanishes there, which the irrational split point excludes for
+  non-dispersive waves.  The eigensolver uses it; the forced response does
+  not need it.
+
+The unknowns are scaled, ``q = D x`` and ``K_s = D K D / Fs`` (symmetric),
+with constant scales, so that entries of every kind are of order one.
+
+Factorisation is block elimination vectorised over frequency, node blocks
+in a minimum-degree order (a tree is eliminated from its leaves with no
+fill-in; loops add a little), each 7x7 pivot solved with partial pivoting.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..elements.point import Orifice
+from ..elements.stiffness import MAX_PIECE_KL, segment_stiffness
+from ..elements.straight import LineProperties, field_matrices, line_properties, max_wavenumber
+from ..errors import ModelError
+from ..model import Model, Pipe
+from ..state import (END_DISPLACEMENTS, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
+                     end_rotation, frame_rotation, state_rotation)
+
+__all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "parse_location",
+           "effective_restraints"]
+
+#: Where the eigensolver's interior node splits each line element (fraction of
+#: its length): 1/phi^2, whose sub-lengths have an irrational ratio.
+INTERIOR_POINT = (3.0 - math.sqrt(5.0)) / 2.0
+
+_FORCE_DOFS = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+def parse_location(text: str) -> tuple[str, float | None, str]:
+    """Split ``"NODE:DOF"`` or ``"ELEMENT@S:QTY"`` into (name, s or None, dof)."""
+    if not isinstance(text, str) or text.count(":") != 1:
+        raise ModelError(f"location {text!r}: expected NODE:DOF (e.g. 'B:uy') or "
+                         "ELEMENT@DISTANCE:QUANTITY (e.g. 'P1@0.5:p')")
+    where, dof = text.split(":")
+    if "@" in where:
+        name, s = where.split("@", 1)
+        try:
+            return name, float(s), dof.strip()
+        except ValueError:
+            raise ModelError(f"location {text!r}: distance {s!r} along the element must be a "
+                             "number in m") from None
+    return where, None, dof.strip()
+
+
+def effective_restraints(model: Model) -> dict[str, frozenset[str]]:
+    """Rigid restraints per node, each applied once per rigid group of nodes.
+
+    Nodes joined by orifices (massless rigid bodies of no length) move
+    together; a DOF restrained at several of them is kept at the first node
+    (in model order) that has it, where the group's reaction is reported.
+    """
+    root = _orifice_groups(model)
+    seen: set[tuple[str, str]] = set()
+    out = {}
+    for nd in model.nodes:
+        g = root[nd.name]
+        keep = set()
+        for dof in nd.fixed:
+            if (g, dof) not in seen:
+                seen.add((g, dof))
+                keep.add(dof)
+        out[nd.name] = frozenset(keep)
+    return out
+
+
+def _orifice_groups(model: Model) -> dict[str, str]:
+    """Node name -> name of the first node of its rigid (orifice-joined) group."""
+    parent = {nd.name: nd.name for nd in model.nodes}
+    order = {nd.name: i for i, nd in enumerate(model.nodes)}
+
+    def find(a: str) -> str:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+    for el in model.elements:
+        if isinstance(el, Orifice):
+            a, b = find(el.start), find(el.end)
+            if a != b:
+                lo, hi = sorted((a, b), key=order.get)
+                parent[hi] = lo
+    return {nd.name: find(nd.name) for nd in model.nodes}
+
+
+@dataclass(frozen=True)
+class ElementMesh:
+    """Stations of one element for post-processing (states at equal pieces)."""
+
+    name: str
+    kind: str                     #: "line" or "orifice"
+    first_station: int            #: station index of the start end
+    pieces: int                   #: number of equal pieces (1 for an orifice)
+    length: float                 #: [m]
+    Q: np.ndarray                 #: 14x14 local -> global state rotation
+    props: LineProperties | None  #: field-equation coefficients (lines only)
+
+    @property
+    def last_station(self) -> int:
+        """Station index of the end node's end."""
+        return self.first_station + self.pieces
+
+    @property
+    def piece_length(self) -> float:
+        """Piece length [m]."""
+        return self.length / self.pieces if self.kind == "line" else 0.0
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """A line segment between two point-sets of unknowns (element ends or the interior node)."""
+
+    element: str
+    group: int                 #: index of its section group
+    s0: float                  #: start distance along the element [m]
+    length: float              #: [m]
+    dofs: np.ndarray           #: (14,) global unknown index per end unknown, -1 if none
+    prescribed: np.ndarray     #: (14,) value of a prescribed end unknown (P = 0 at open ends)
+    rot: int                   #: index of its 14x14 end rotation
+
+
+class NodalSystem:
+    """The node-level dynamic stiffness system of a model.
+
+    Parameters
+    ----------
+    model : Model
+    omega_max : float
+        Largest ``|omega|`` [rad/s] it will be evaluated at (sets the pieces
+        of the element stiffnesses and of the post-processing stations).
+    interior : bool, optional
+        Add a node inside every line element (for the eigensolver).
+    stations : {"pieces", "ends"}, optional
+        Post-processing stations: equal pieces with ``|lambda| h <= 3``
+        (modes, energies, interpolation by field matrices) or element ends
+        only (forced response).
+
+    Attributes
+    ----------
+    size : int
+        Number of unknowns.
+    meshes : dict of ElementMesh
+        Post-processing stations per element.
+    node_ends : dict node -> list of (station, sign)
+        The element ends at each node: sign +1 for a start, -1 for an end.
+    n_stations : int
+    scale : (14,) ndarray
+        Physical state = scale * scaled state, per component.
+    """
+
+    def __init__(self, model: Model, omega_max: float, *, interior: bool = False,
+                 stations: str = "pieces") -> None:
+        self.model = model
+        self.omega_max = float(abs(omega_max))
+        self.interior = bool(interior)
+        self.fixed = effective_restraints(model)
+        self._groups = _orifice_groups(model)
+        self._layout_stations(stations)
+        self._set_scales()
+        self._number_unknowns()
+        self._build_segments()
+        self._build_points()
+        self._order = _elimination_order(self.n_blocks, self._pairs)
+
+    # ------------------------------------------------------------ layout
+    def _layout_stations(self, stations: str) -> None:
+        if stations not in ("pieces", "ends"):
+            raise ValueError(f"stations must be 'pieces' or 'ends', got {stations!r}")
+        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
+        self.meshes: dict[str, ElementMesh] = {}
+        self._props: dict[int, LineProperties] = {}
+        self._kmax: dict[int, float] = {}
+        st = 0
+        for el in self.model.elements:
+            if isinstance(el, Pipe):
+                key = id(el.section)
+                if key not in self._props:
+                    self._props[key] = line_properties(el.section, self.model.fluid)
+                    self._kmax[key] = float(max_wavenumber(self._props[key], wmax)[0])
+                props = self._props[key]
+                L = self.model.length(el.name)
+                n = max(1, int(math.ceil(self._kmax[key] * L / MAX_PIECE_KL))) \
+                    if stations == "pieces" else 1
+                Q = state_rotation(frame_rotation(self.model.axis(el.name)))
+                self.meshes[el.name] = ElementMesh(el.name, "line", st, n, L, Q, props)
+                st += n + 1
+            else:
+                self.meshes[el.name] = ElementMesh(el.name, "orifice", st, 1, 0.0,
+                                                   np.eye(N_STATE), None)
+                st += 2
+        self.n_stations = st
+        self.node_ends: dict[str, list[tuple[int, int]]] = {nd.name: [] for nd in self.model.nodes}
+        for el in self.model.elements:
+            m = self.meshes[el.name]
+            self.node_ends[el.start].append((m.first_station, +1))
+            self.node_ends[el.end].append((m.last_station, -1))
+
+    def _set_scales(self) -> None:
+        lines = [m for m in self.meshes.values() if m.kind == "line"]
+        # the scales of the station-level system (pieces with |lambda| h <= 3)
+        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
+        hs = []
+        for m in lines:
+            k = float(max_wavenumber(m.props, wmax)[0])
+            hs.append(m.length / max(1, int(math.ceil(k * m.length / MAX_PIECE_KL))))
+        h = float(np.median(hs))
+        EI = float(np.median([abs(m.props.EI) for m in lines]))
+        Af = float(np.median([m.props.Af for m in lines]))
+        Fs = EI / h ** 3
+        d = np.array([1.0] * 3 + [1.0 / h] * 3 + [Fs] * 3 + [Fs * h] * 3 + [Fs / Af, Af])
+        self.scale = d
+        self.force_scale = Fs
+        #: scale of each end unknown (u, theta, P)
+        self.q_scale = d[list(END_DISPLACEMENTS)]
+
+    # --------------------------------------------------------- unknowns
+    def _number_unknowns(self) -> None:
+        """Global unknowns and their blocks (one per rigid group, one per interior node)."""
+        model = self.model
+        blocks: dict[str, list[int]] = {}
+        self.block_of: list[int] = []
+        self.unknown_scale: list[float] = []
+        self.node_dofs: dict[str, np.ndarray] = {}
+        self.unknown_names: list[str] = []
+        self._block_names: list[str] = []
+
+        def new(block: str, name: str, scale: float) -> int:
+            if block not in blocks:
+                blocks[block] = []
+                self._block_names.append(block)
+            i = len(self.block_of)
+            blocks[block].append(i)
+            self.block_of.append(self._block_names.index(block))
+            self.unknown_scale.append(scale)
+            self.unknown_names.append(name)
+            return i
+        group_struct: dict[str, np.ndarray] = {}
+        for nd in model.nodes:
+            g = self._groups[nd.name]
+            if g not in group_struct:
+                fixed_g = set().union(*[self.fixed[m.name] for m in model.nodes
+                                        if self._groups[m.name] == g])
+                group_struct[g] = np.array([-1 if dof in fixed_g else
+                                            new(g, f"{g}:{dof}", self.q_scale[i])
+                                            for i, dof in enumerate(NODE_DOFS)])
+        for nd in model.nodes:
+            g = self._groups[nd.name]
+            p = -1 if nd.fluid == "open" else new(g, f"{nd.name}:p", self.q_scale[6])
+            self.node_dofs[nd.name] = np.concatenate([group_struct[g], [p]])
+        self.acc_dof: dict[str, int] = {}
+        for nd in model.nodes:
+            if nd.accumulator is not None and nd.fluid != "open":
+                self.acc_dof[nd.name] = new(self._groups[nd.name], f"{nd.name}:volume",
+                                            self.scale[ZETA])
+        self.orifice_dof: dict[str, int] = {}
+        for el in model.elements:
+            if isinstance(el, Orifice):
+                self.orifice_dof[el.name] = new(self._groups[el.start], f"{el.name}:volume",
+                                                self.scale[ZETA])
+        self.interior_dofs: dict[str, np.ndarray] = {}
+        if self.interior:
+            for el in model.elements:
+                if isinstance(el, Pipe):
+                    self.interior_dofs[el.name] = np.array(
+                        [new(f"{el.name}@", f"{el.name}@{c}", self.q_scale[i])
+                         for i, c in enumerate(NODE_DOFS + ("p",))])
+        self.size = len(self.block_of)
+        self.block_of = np.array(self.block_of, dtype=int)
+        self.unknown_scale = np.array(self.unknown_scale)
+        self.n_blocks = len(self._block_names)
+        self.block_unknowns = [np.array(blocks[b], dtype=int) for b in self._block_names]
+        self._pos_in_block = np.zeros(self.size, dtype=int)
+        for idx in self.block_unknowns:
+            self._pos_in_block[idx] = np.arange(idx.size)
+
+    # --------------------------------------------------------- segments
+    def _build_segments(self) -> None:
+        model = self.model
+        self._segments: list[_Segment] = []
+        self._group_keys: list[int] = []
+        rots: dict[bytes, int] = {}
+        self._rot: list[np.ndarray] = []
+        for el in model.elements:
+            if not isinstance(el, Pipe):
+                continue
+            key = id(el.section)
+            if key not in self._group_keys:
+                self._group_keys.append(key)
+            gi = self._group_keys.index(key)
+            R = frame_rotation(model.axis(el.name))
+            Qe = end_rotation(R)
+            Q2 = np.zeros((2 * N_END, 2 * N_END))
+            Q2[:N_END, :N_END] = Qe
+            Q2[N_END:, N_END:] = Qe
+            rk = Q2.tobytes()
+            if rk not in rots:
+                rots[rk] = len(self._rot)
+                self._rot.append(Q2)
+            L = model.length(el.name)
+            a = self.node_dofs[el.start]
+            b = self.node_dofs[el.end]
+            ends = [a, b]
+            cuts = [0.0, L]
+            if self.interior:
+                ends = [a, self.interior_dofs[el.name], b]
+                cuts = [0.0, INTERIOR_POINT * L, L]
+            for k in range(len(ends) - 1):
+                dofs = np.concatenate([ends[k], ends[k + 1]])
+                self._segments.append(_Segment(el.name, gi, cuts[k], cuts[k + 1] - cuts[k],
+                                               dofs, np.zeros(2 * N_END), rots[rk]))
+        self._rot = np.array(self._rot) if self._rot else np.zeros((0, 14, 14))
+        # distinct (group, length) per group, the stiffness evaluated once each
+        self._lengths: list[np.ndarray] = []
+        self._seg_len_idx = np.zeros(len(self._segments), dtype=int)
+        for gi in range(len(self._group_keys)):
+            idx = [i for i, s in enumerate(self._segments) if s.group == gi]
+            Ls = np.array([self._segments[i].length for i in idx])
+            u, inv = np.unique(Ls, return_inverse=True)
+            self._lengths.append(u)
+            self._seg_len_idx[idx] = inv
+        # block pairs touched by segments
+        pairs = set()
+        for s in self._segments:
+            bl = {int(self.block_of[d]) for d in s.dofs if d >= 0}
+            pairs |= {(i, j) for i in bl for j in bl}
+        self._pairs = pairs
+
+    def _build_points(self) -> None:
+        """Polynomial entries ``c0 + c1 omega + c2 omega^2`` of point components (scaled)."""
+        model = self.model
+        rows, cols, coef = [], [], []
+
+        def add(r: int, c: int, c0: complex, c1: complex = 0.0, c2: complex = 0.0) -> None:
+            if r < 0 or c < 0:
+                return
+            rows.append(r)
+            cols.append(c)
+            coef.append((c0, c1, c2))
+        for nd in model.nodes:
+            dofs = self.node_dofs[nd.name]
+            for i, dof in enumerate(NODE_DOFS):
+                k = nd.springs.get(dof, 0.0)
+                c = nd.dampers.get(dof, 0.0)
+                if k or c:
+                    add(dofs[i], dofs[i], k, 1j * c)
+            if nd.total_mass:
+                for i in range(3):
+                    add(dofs[i], dofs[i], 0.0, 0.0, -nd.total_mass)
+            for i in range(3):
+                for j in range(3):
+                    if nd.inertia[i, j]:
+                        add(dofs[3 + i], dofs[3 + j], 0.0, 0.0, -nd.inertia[i, j])
+            if nd.name in self.acc_dof:
+                acc, za = nd.accumulator, self.acc_dof[nd.name]
+                add(dofs[6], za, -1.0)
+                add(za, dofs[6], -1.0)
+                # j omega Za = 1/Ca + j omega Rn - omega^2 Ln
+                add(za, za, 1.0 / acc.compliance, 1j * acc.resistance(model.fluid),
+                    -acc.inertance(model.fluid))
+        for el in model.elements:
+            if isinstance(el, Orifice):
+                zo = self.orifice_dof[el.name]
+                pa, pb = self.node_dofs[el.start][6], self.node_dofs[el.end][6]
+                for p, sgn in ((pa, -1.0), (pb, 1.0)):
+                    add(p, zo, sgn)
+                    add(zo, p, sgn)
+                add(zo, zo, 0.0, 1j * el.linear_resistance(model.fluid), -el.inertance)
+        rows = np.array(rows, dtype=int)
+        cols = np.array(cols, dtype=int)
+        coef = np.array(coef, dtype=complex).reshape(-1, 3)
+        if rows.size:
+            s = self.unknown_scale
+            coef = coef * (s[rows] * s[cols] / self.force_scale)[:, None]
+        self._pt_rows, self._pt_cols, self._pt_coef = rows, cols, coef
+        for r, c in zip(rows, cols):
+            self._pairs.add((int(self.block_of[r]), int(self.block_of[c])))
+
+    # ------------------------------------------------------- evaluation
+    def segment_stiffness(self, group: int, omega: np.ndarray, lengths: np.ndarray):
+        """Local end stiffness and ``log D`` of segments of one section group.
+
+        Returns ``(K (n, k, 14, 14), logdet (n, k))`` (physical units, local frame).
+        """
+        p = self._props[self._group_keys[group]]
+        kmax = self._kmax[self._group_keys[group]]
+        return segment_stiffness(lambda w, h: field_matrices(p, w, h), omega, lengths,
+                                 max(kmax, float(max_wavenumber(p, np.array(
+                                     [np.max(np.abs(omega))]))[0])))
+
+    def element_stiffness(self, element: str, omega: np.ndarray, lengths: np.ndarray):
+        """Local end stiffness of pieces of ``element`` of the given lengths."""
+        key = id(self.model.element(element).section)
+        return self.segment_stiffness(self._group_keys.index(key), omega, lengths)
+
+    def _segment_matrices(self, omega: np.ndarray):
+        """Scaled global end stiffness per segment ``(n, n_seg, 14, 14)`` and ``sum log D``."""
+        n = omega.shape[0]
+        Ks = np.empty((n, len(self._segments), 14, 14), dtype=complex)
+        ld = np.zeros(n, dtype=complex)
+        for gi, Ls in enumerate(self._lengths):
+            idx = np.flatnonzero([s.group == gi for s in self._segments])
+            K, lds = self.segment_stiffness(gi, omega, Ls)
+            li = self._seg_len_idx[idx]
+            ld += lds[:, li].sum(axis=1)
+            Ks[:, idx] = K[:, li]
+        rot = np.array([s.rot for s in self._segments])
+        Q = self._rot[rot]                                  # (n_seg, 14, 14)
+        Ks = Q @ Ks @ np.swapaxes(Q, 1, 2)
+        d = np.concatenate([self.q_scale, self.q_scale])
+        Ks *= (d[:, None] * d[None, :]) / self.force_scale
+        return Ks, ld
+
+    def blocks(self, omega: np.ndarray) -> tuple[dict, np.ndarray]:
+        """Block entries of the scaled ``K`` at each frequency.
+
+        Returns
+        -------
+        A : dict (i, j) -> (n, b_i, b_j) complex
+            Nonzero blocks between unknown blocks.
+        logd : (n,) complex
+            ``sum log D`` of the line segments.
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        n = omega.shape[0]
+        bs = [u.size for u in self.block_unknowns]
+        A = {(i, j): np.zeros((n, bs[i], bs[j]), dtype=complex) for i, j in self._pairs}
+        Ks, ld = self._segment_matrices(omega)
+        for k, s in enumerate(self._segments):
+            live = np.flatnonzero(s.dofs >= 0)
+            g = s.dofs[live]
+            blk = self.block_of[g]
+            pos = self._pos_in_block[g]
+            Kk = Ks[:, k][:, live[:, None], live[None, :]]
+            for bi in np.unique(blk):
+                ri = blk == bi
+                for bj in np.unique(blk):
+                    cj = blk == bj
+                    A[(int(bi), int(bj))][:, pos[ri][:, None], pos[cj][None, :]] += \
+                        Kk[:, ri][:, :, cj]
+        if self._pt_rows.size:
+            c = self._pt_coef
+            w = omega[:, None]
+            vals = c[:, 0] + w * (c[:, 1] + w * c[:, 2])
+            for t, (r, cc) in enumerate(zip(self._pt_rows, self._pt_cols)):
+                A[(int(self.block_of[r]), int(self.block_of[cc]))][
+                    :, self._pos_in_block[r], self._pos_in_block[cc]] += vals[:, t]
+        return A, ld
+
+    def matrix(self, omega: complex) -> sp.csc_matrix:
+        """Scaled ``K(omega)`` as a sparse matrix (one frequency)."""
+        A, _ = self.blocks(np.array([omega]))
+        rows, cols, vals = [], [], []
+        for (i, j), B in A.items():
+            ri, cj = self.block_unknowns[i], self.block_unknowns[j]
+            rows.append(np.repeat(ri, cj.size))
+            cols.append(np.tile(cj, ri.size))
+            vals.append(B[0].ravel())
+        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(self.size, self.size))
+
+    def factorise(self, omega: np.ndarray, *, inertia: bool = False) -> "Factorisation":
+        """Factorise the scaled ``K`` at every frequency (block elimination)."""
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        A, ld = self.blocks(omega)
+        return Factorisation(self, omega, A, ld, inertia=inertia)
+
+    # ------------------------------------------------- excitation, states
+    def rhs(self, omega: np.ndarray, location: str) -> np.ndarray:
+        """Scaled right-hand side of a unit excitation, shape ``(n, size)``.
+
+        ``location`` is ``NODE:DOF`` with DOF one of ``fx fy fz mx my mz``
+        (unit force [N] or moment [N m]), ``q`` (unit volume flow [m^3/s]
+        injected from the node into the line) or ``p`` (unit pressure [Pa]
+        at an open end).
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        name, s, dof = parse_location(location)
+        if s is not None:
+            raise ModelError(f"excitation {location!r}: excitations act at nodes (NODE:DOF)")
+        nd = self.model.node(name)
+        b = np.zeros((omega.shape[0], self.size), dtype=complex)
+        dofs = self.node_dofs[nd.name]
+        if dof in _FORCE_DOFS:
+            i = _FORCE_DOFS.index(dof)
+            if NODE_DOFS[i] in self.fixed[nd.name] or dofs[i] < 0:
+                raise ModelError(f"excitation {location!r}: node {name!r} is rigidly restrained "
+                                 f"in {NODE_DOFS[i]}, a load there does nothing")
+            b[:, dofs[i]] = self.unknown_scale[dofs[i]] / self.force_scale
+        elif dof == "q":
+            if nd.fluid == "open":
+                raise ModelError(f"excitation {location!r}: node {name!r} is open to a reservoir "
+                                 "(P = 0); a flow source there does not enter the line")
+            if np.any(omega == 0):
+                raise ModelError(f"excitation {location!r}: a volume-flow source needs frequency > 0")
+            # the P slot balances the volume leaving the line: a source is -V_in
+            b[:, dofs[6]] = -(1.0 / (1j * omega)) * self.unknown_scale[dofs[6]] / self.force_scale
+        elif dof == "p":
+            if nd.fluid != "open":
+                raise ModelError(f"excitation {location!r}: a pressure excitation acts at an open "
+                                 f"end (fluid = \"open\"); node {name!r} is not one")
+            b -= self._prescribed_column(omega, nd.name)
+        else:
+            raise ModelError(f"excitation {location!r}: unknown DOF {dof!r}; allowed: "
+                             f"{', '.join(_FORCE_DOFS)}, q, p")
+        return b
+
+    def _prescribed_column(self, omega: np.ndarray, node: str) -> np.ndarray:
+        """Scaled ``K`` column of a unit pressure at the open node ``node``."""
+        out = np.zeros((omega.shape[0], self.size), dtype=complex)
+        Ks, _ = self._segment_matrices(omega)
+        col_scale = 1.0 / self.q_scale[6]   # the prescribed P = 1 Pa in scaled units
+        for k, s in enumerate(self._segments):
+            for end, nd in ((0, self.model.element(s.element).start),
+                            (1, self.model.element(s.element).end)):
+                if nd != node or (end == 0 and s.s0 > 0) or \
+                        (end == 1 and s.s0 + s.length < self.model.length(s.element) - 1e-12):
+                    continue
+                c = end * N_END + 6
+                live = np.flatnonzero(s.dofs >= 0)
+                out[:, s.dofs[live]] += Ks[:, k][:, live, c] * col_scale
+        return out
+
+    def prescribed(self, location: str | None) -> dict[str, float]:
+        """Prescribed node pressures of an excitation: ``{node: 1.0}`` for ``NODE:p``."""
+        if location is None:
+            return {}
+        name, _, dof = parse_location(location)
+        return {name: 1.0} if dof == "p" else {}
+
+    def node_values(self, x: np.ndarray, prescribed: dict[str, float] | None = None) -> dict:
+        """Physical node unknowns ``q`` (global, 7) per node from scaled solutions ``x (n, size)``."""
+        x = np.asarray(x)
+        out = {}
+        for nd in self.model.nodes:
+            d = self.node_dofs[nd.name]
+            q = np.zeros(x.shape[:-1] + (N_END,), dtype=complex)
+            live = d >= 0
+            q[..., live] = x[..., d[live]] * self.unknown_scale[d[live]]
+            if prescribed and nd.name in prescribed:
+                q[..., 6] = prescribed[nd.name]
+            out[nd.name] = q
+        return out
+
+    def station_states(self, x: np.ndarray, omega: np.ndarray,
+                       prescribed: dict[str, float] | None = None) -> np.ndarray:
+        """Physical global states at every station from scaled solutions.
+
+        Parameters
+        ----------
+        x : (n, size) complex
+            Scaled solutions (modes or responses), one per frequency.
+        omega : (n,) complex
+        prescribed : dict, optional
+            Prescribed open-end pressures (:meth:`prescribed`).
+
+        Returns
+        -------
+        (n, n_stations, 14) complex
+        """
+        x = np.atleast_2d(np.asarray(x))
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        n = x.shape[0]
+        q = self.node_values(x, prescribed)
+        out = np.zeros((n, self.n_stations, N_STATE), dtype=complex)
+        for el in self.model.elements:
+            m = self.meshes[el.name]
+            if m.kind == "line":
+                s = np.linspace(0.0, m.length, m.pieces + 1)
+                out[:, m.first_station:m.last_station + 1] = self._line_states(
+                    x, omega, q, el, s)
+        for el in self.model.elements:
+            if isinstance(el, Orifice):
+                self._orifice_states(out, x, omega, q, el)
+        return out
+
+    def _line_states(self, x, omega, q, el, s: np.ndarray) -> np.ndarray:
+        """Global states at distances ``s`` along line element ``el`` (BVP on each segment)."""
+        Q = self.meshes[el.name].Q
+        Qe = end_rotation(Q[:3, :3])
+        L = self.model.length(el.name)
+        pts = [(0.0, q[el.start])]
+        if self.interior:
+            d = self.interior_dofs[el.name]
+            pts.append((INTERIOR_POINT * L, x[:, d] * self.unknown_scale[d]))
+        pts.append((L, q[el.end]))
+        out = np.empty((x.shape[0], s.shape[0], N_STATE), dtype=complex)
+        for (a, qa), (b, qb) in zip(pts[:-1], pts[1:]):
+            last = b == L
+            sel = np.flatnonzero((s >= a - 1e-12 * L) & ((s < b) | (last & (s <= b + 1e-12 * L))))
+            if sel.size == 0:
+                continue
+            ql0 = qa @ Qe           # local: Qe^T q per row
+            ql1 = qb @ Qe
+            Sl = states_between(self, el.name, omega, ql0, ql1, b - a,
+                                np.clip(s[sel] - a, 0.0, b - a))
+            out[:, sel] = Sl @ Q.T
+        return out
+
+    def _orifice_states(self, out, x, omega, q, el) -> None:
+        """States at an orifice's two stations: ``u, theta`` of its (shared) nodes,
+        the force through it from the balance of the nodes on one side, ``zeta``
+        its volume, ``P`` each side's pressure."""
+        m = self.meshes[el.name]
+        zo = self.orifice_dof[el.name]
+        zeta = x[:, zo] * self.unknown_scale[zo]
+        F = self._force_through(out, omega, q, el)
+        for st, nd in ((m.first_station, el.start), (m.last_station, el.end)):
+            out[:, st, 0:6] = q[nd][:, 0:6]
+            out[:, st, 6:12] = F
+            out[:, st, P] = q[nd][:, 6]
+            out[:, st, ZETA] = zeta
+
+    def _force_through(self, out, omega, q, el) -> np.ndarray:
+        """Force and moment (6) through an orifice: the balance of the nodes on its end side."""
+        side = _side_nodes(self.model, el)
+        n = omega.shape[0]
+        F = np.zeros((n, 6), dtype=complex)
+        # sum over the end side of the node balance without this orifice:
+        # sum_start g(0) - sum_end g(l) + point forces (= 0 with F_o entering as -F_o)
+        react_free = all(not self.fixed[nm] for nm in side)
+        nodes = side if react_free else [nd.name for nd in self.model.nodes
+                                         if self._groups[nd.name] == self._groups[el.start]
+                                         and nd.name not in side]
+        sign = 1.0 if react_free else -1.0
+        for nm in nodes:
+            nd = self.model.node(nm)
+            for other in self.model.elements:
+                if other.name == el.name:
+                    continue
+                mo = self.meshes[other.name]
+                if other.start == nm and (isinstance(other, Pipe) or other.end not in nodes):
+                    F += out[:, mo.first_station, 6:12]
+                if other.end == nm and (isinstance(other, Pipe) or other.start not in nodes):
+                    F -= out[:, mo.last_station, 6:12]
+            u = q[nm][:, 0:3]
+            th = q[nm][:, 3:6]
+            w2 = omega[:, None] ** 2
+            F[:, 0:3] += w2 * nd.total_mass * u
+            F[:, 3:6] += w2 * (th @ nd.inertia)
+            for i, dof in enumerate(NODE_DOFS):
+                k = nd.springs.get(dof, 0.0) + 1j * omega * nd.dampers.get(dof, 0.0)
+                vec = u if i < 3 else th
+                F[:, i] -= k * vec[:, i % 3]
+        return sign * F
+
+
+def _side_nodes(model: Model, orifice: Orifice) -> list[str]:
+    """Nodes joined (through other orifices) to the end of ``orifice``, not to its start."""
+    adj: dict[str, list[str]] = {}
+    for el in model.elements:
+        if isinstance(el, Orifice) and el.name != orifice.name:
+            adj.setdefault(el.start, []).append(el.end)
+            adj.setdefault(el.end, []).append(el.start)
+    seen, todo = {orifice.end}, [orifice.end]
+    while todo:
+        a = todo.pop()
+        for b in adj.get(a, []):
+            if b not in seen:
+                seen.add(b)
+                todo.append(b)
+    return sorted(seen)
+
+
+def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.ndarray,
+                   q1: np.ndarray, length: float, s: np.ndarray) -> np.ndarray:
+    """Local states at distances ``s`` inside a segment from its end unknowns.
+
+    The boundary-value problem on ``[0, s]`` and ``[s, l]`` with the end
+    unknowns given: ``q(s) = -(K22^A + K11^B)^-1 (K21^A q0 + K12^B q1)`` and
+    ``g(s) = K21^A q0 + K22^A q(s)``, both stiffnesses by
+    :func:`~pipefsi.elements.stiffness.segment_stiffness` (stable at any
+    length; singular only at the segment's own clamped resonances).
+
+    Parameters
+    ----------
+    q0, q1 : (n, 7) complex
+        Local end unknowns at the segment's start and end.
+    length : float
+        Segment length [m].
+    s : (k,) float
+        Distances from the segment's start, in ``[0, length]``.
+
+    Returns
+    -------
+    (n, k, 14) complex
+        Local states.
+    """
+    n = omega.shape[0]
+    s = np.asarray(s, dtype=float)
+    out = np.zeros((n, s.shape[0], N_STATE), dtype=complex)
+    eps = 1e-12 * max(length, 1e-300)
+    inner = np.flatnonzero((s > eps) & (s < length - eps))
+    at0 = np.flatnonzero(s <= eps)
+    at1 = np.flatnonzero(s >= length - eps)
+    qd = list(END_DISPLACEMENTS)
+    gd = list(END_FORCES)
+    if at0.size or at1.size:
+        K, _ = system.element_stiffness(element, omega, np.array([length]))
+        fe = K[:, 0] @ np.concatenate([q0, q1], axis=1)[:, :, None]
+        fe = fe[:, :, 0]
+        for j in at0:
+            out[:, j, qd] = q0
+            out[:, j, gd] = -fe[:, :N_END]
+        for j in at1:
+            out[:, j, qd] = q1
+            out[:, j, gd] = fe[:, N_END:]
+    if inner.size:
+        KA, _ = system.element_stiffness(element, omega, s[inner])
+        KB, _ = system.element_stiffness(element, omega, length - s[inner])
+        n7 = N_END
+        pivot = KA[..., n7:, n7:] + KB[..., :n7, :n7]
+        rhs = KA[..., n7:, :n7] @ q0[:, None, :, None] + KB[..., :n7, n7:] @ q1[:, None, :, None]
+        qs = -np.linalg.solve(pivot, rhs)
+        gs = KA[..., n7:, :n7] @ q0[:, None, :, None] + KA[..., n7:, n7:] @ qs
+        out[:, inner[:, None], np.array(qd)[None, :]] = qs[..., 0]
+        out[:, inner[:, None], np.array(gd)[None, :]] = gs[..., 0]
+    return out
+
+
+def _elimination_order(n_blocks: int, pairs: set) -> list[int]:
+    """Minimum-degree order of the block graph (leaves of a tree first)."""
+    adj = [set() for _ in range(n_blocks)]
+    for i, j in pairs:
+        if i != j:
+            adj[i].add(j)
+            adj[j].add(i)
+    alive = set(range(n_blocks))
+    order = []
+    while alive:
+        p = min(alive, key=lambda b: (len(adj[b]), b))
+        order.append(p)
+        nb = adj[p]
+        for a in nb:
+            adj[a] |= nb - {a}
+            adj[a].discard(p)
+        alive.discard(p)
+        adj[p] = set()
+    return order
+
+
+class Factorisation:
+    """Block LU of the scaled ``K`` at many frequencies.
+
+    Attributes
+    ----------
+    logdet : (n,) complex
+        ``log det K_s + sum log D`` (an entire function of ``omega`` up to a
+        constant; ``-inf`` real part where a pivot is exactly singular).
+    negative : (n,) int or None
+        With ``inertia=True`` (real symmetric ``K``): the number of negative
+        eigenvalues of ``K_s`` (Sylvester's law on the block pivots).
+    """
+
+    def __init__(self, system: NodalSystem, omega: np.ndarray, A: dict, logd: np.ndarray, *,
+                 inertia: bool = False) -> None:
+        self.system = system
+        self.omega = omega
+        n = omega.shape[0]
+        done: set[int] = set()
+        rows: dict[int, dict[int, np.ndarray]] = {}
+        for (i, j), B in A.items():
+            rows.setdefault(i, {})[j] = B
+        self._steps = []
+        ld = logd.copy()
+        neg = np.zeros(n, dtype=int) if inertia else None
+        with np.errstate(all="ignore"):
+            for p in system._order:
+                row = rows.get(p, {})
+                App = row.get(p)
+                nbrs = [j for j in row if j != p and j not in done]
+                if App is None:  # pragma: no cover - every block has a diagonal
+                    raise AssertionError("block without diagonal")
+                if inertia:
+                    ev = np.linalg.eigvalsh(0.5 * (App + np.conj(np.swapaxes(App, 1, 2))).real)
+                    neg += np.count_nonzero(ev < 0, axis=1)
+                sign, la = np.linalg.slogdet(App)
+                ld = ld + la + 1j * np.angle(sign)
+                inv = _safe_inv(App)
+                if nbrs:
+                    R = np.concatenate([row[j] for j in nbrs], axis=2)
+                    X = inv @ R
+                    widths = [rows[p][j].shape[2] for j in nbrs]
+                    splits = np.cumsum(widths)[:-1]
+                    for i in nbrs:
+                        Aip = rows[i][p]
+                        U = Aip @ X
+                        for j, Uj in zip(nbrs, np.split(U, splits, axis=2)):
+                            r = rows[i]
+                            if j in r:
+                                r[j] = r[j] - Uj
+                            else:
+                                r[j] = -Uj
+                    lower = [rows[i][p] for i in nbrs]
+                else:
+                    X, lower = None, []
+                self._steps.append((p, inv, nbrs, X, lower))
+                done.add(p)
+        self.logdet = ld
+        self.negative = neg
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """Solve ``K_s x = b`` at every frequency.
+
+        Parameters
+        ----------
+        b : (n, size) or (n, size, k) or (size, k) complex
+            Right-hand sides (a 2-D ``(size, k)`` array is shared by all frequencies).
+
+        Returns
+        -------
+        x : same shape as ``b`` (``(n, size, k)`` for a shared ``b``)
+        """
+        sysm = self.system
+        n = self.omega.shape[0]
+        b = np.asarray(b, dtype=complex)
+        vec = False
+        if b.ndim == 2 and b.shape[0] == sysm.size and not (b.shape[0] == n and b.shape[1] == sysm.size):
+            b = np.broadcast_to(b, (n,) + b.shape)
+        elif b.ndim == 2:
+            b = b[:, :, None]
+            vec = True
+        y = {p: b[:, sysm.block_unknowns[p], :].copy() for p in range(sysm.n_blocks)}
+        for p, inv, nbrs, X, lower in self._steps:
+            y[p] = inv @ y[p]
+            for i, Aip in zip(nbrs, lower):
+                y[i] = y[i] - Aip @ y[p]
+        for p, inv, nbrs, X, lower in reversed(self._steps):
+            if nbrs:
+                y[p] = y[p] - X @ np.concatenate([y[j] for j in nbrs], axis=1)
+        x = np.empty(b.shape, dtype=complex)
+        for p in range(sysm.n_blocks):
+            x[:, sysm.block_unknowns[p], :] = y[p]
+        return x[:, :, 0] if vec else x
+
+
+def _safe_inv(A: np.ndarray) -> np.ndarray:
+    """Batched inverse; exactly singular pivots give inf (their frequency is an eigenvalue)."""
+    try:
+        return np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        out = np.empty_like(A)
+        for i in range(A.shape[0]):
+            try:
+                out[i] = np.linalg.inv(A[i])
+            except np.linalg.LinAlgError:
+                out[i] = np.inf
+        return out
