@@ -6,16 +6,30 @@ The public API: build a :class:`Model` from :class:`Fluid`, :class:`Material`,
 or :func:`frequency_response`.  Frequencies are in Hz, everything else SI.
 """
 
-from .analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
-from .elements.point import Accumulator, Orifice
-from .errors import ModelError, PipefsiError, SolverError
-from .materials import Fluid, Material, Section
-from .model import Hose, Model, Node, Pipe
-from .timedomain import transient
-from .studies import calibrate, sensitivities, sweep
-from . import io, plot, studies  # noqa: E402  (pf.io.load, pf.plot.frf, pf.studies)
+# The names below are imported on first use (PEP 562): ``import pipefsi`` (and
+# so ``pipefsi --version`` and ``pipefsi check``) must not pay for xarray,
+# scipy, matplotlib or dask.  ``pf.natural_frequencies``, ``from pipefsi import
+# Model`` and ``from pipefsi import *`` work as before; so does ``pf.analysis``
+# and any other submodule, which are imported on first attribute access too.
+
+import importlib as _importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
+
+#: public name -> submodule (relative to this package) that defines it
+_LAZY = {
+    "frequency_response": ".analysis", "is_damped": ".analysis",
+    "mode_shapes": ".analysis", "natural_frequencies": ".analysis",
+    "Accumulator": ".elements.point", "Orifice": ".elements.point",
+    "ModelError": ".errors", "PipefsiError": ".errors", "SolverError": ".errors",
+    "Fluid": ".materials", "Material": ".materials", "Section": ".materials",
+    "Hose": ".model", "Model": ".model", "Node": ".model", "Pipe": ".model",
+    "transient": ".timedomain",
+    "calibrate": ".studies", "sensitivities": ".studies", "sweep": ".studies",
+}
+#: submodules that are part of the public API (pf.io.load, pf.plot.frf, pf.studies)
+_SUBMODULES = ("io", "plot", "studies")
 
 __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
@@ -24,3 +38,34 @@ __all__ = [
     "PipefsiError", "ModelError", "SolverError", "__version__", "io", "plot",
     "studies",
 ]
+
+if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
+    from . import io, plot, studies
+    from .analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
+    from .elements.point import Accumulator, Orifice
+    from .errors import ModelError, PipefsiError, SolverError
+    from .materials import Fluid, Material, Section
+    from .model import Hose, Model, Node, Pipe
+    from .studies import calibrate, sensitivities, sweep
+    from .timedomain import transient
+
+
+def __getattr__(name: str):
+    """Import a public name (or a submodule) on first access and cache it."""
+    if name in _LAZY:
+        value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
+    elif not name.startswith("__"):
+        try:   # pf.io, pf.plot, pf.studies, and pf.analysis & co. as before
+            value = _importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -19,7 +19,7 @@ from .quantities import evaluate, quantity_units
 from .results import frf_dataset, modes_dataset, shapes_dataset
 from .solve.eigen import eigenvalues_in_band
 from .solve.frf import iter_states
-from .solve.system import GlobalSystem, parse_location
+from .solve.nodal import NodalSystem, parse_location
 
 __all__ = ["natural_frequencies", "mode_shapes", "frequency_response", "is_damped"]
 
@@ -49,25 +49,25 @@ def is_damped(model: Model) -> bool:
     return False
 
 
-def _system_for(model: Model, omega_max: float, damped: bool, max_damping_ratio: float) -> GlobalSystem:
+def _system_for(model: Model, omega_max: float, damped: bool, max_damping_ratio: float) -> NodalSystem:
     # contour cells reach |omega| up to about 1.2 omega_max (+ their height)
     reach = omega_max * (1.3 + (math.tan(math.asin(min(max_damping_ratio, 0.99))) if damped else 0.1))
-    return GlobalSystem(model, reach)
+    return NodalSystem(model, reach, interior=True)
 
 
-def _normalise(system: GlobalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _normalise(system: NodalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Physical states normalised to unit modal kinetic energy (at |omega| = 1).
 
-    The phase makes the largest entry of the scaled state vector real and
+    The phase makes the largest entry of the scaled station states real and
     positive (scaled entries are dimensionless, so the choice does not depend
-    on units).
+    on units or on the unknowns of the solver).
     """
-    states = system.station_states(x.T)                      # (k, n_st, 14)
+    states = system.station_states(x.T, omega)               # (k, n_st, 14)
     ke = kinetic_energies(system, states, np.ones_like(omega))
     tot = ke.sum(axis=1)
     states = states / np.sqrt(np.where(tot > 0, 4 * tot, 1.0))[:, None, None]
-    # phase: the largest entry of the scaled (dimensionless) vector real and positive
-    xs = x.T
+    # phase: the largest entry of the scaled (dimensionless) station states real and positive
+    xs = (states / system.scale).reshape(states.shape[0], -1)
     j = np.argmax(np.abs(xs), axis=1)
     ph = xs[np.arange(xs.shape[0]), j]
     ph = np.where(np.abs(ph) > 0, ph / np.abs(ph), 1.0)
@@ -138,7 +138,7 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
                                         for a, b, k in res.counts)})
 
 
-def _eigenspaces(system: GlobalSystem, omega: np.ndarray, multiplet: np.ndarray, damped: bool):
+def _eigenspaces(system: NodalSystem, omega: np.ndarray, multiplet: np.ndarray, damped: bool):
     """Bases of the eigenspaces of G at known eigenvalues, per multiplet.
 
     Beyn's method on a tiny circle (radius 1e-6 |omega|) around each
@@ -202,7 +202,7 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
     names = [nd.name for nd in model.nodes]
     states = np.zeros((omega.size, system.n_stations, 14), dtype=complex)
     for lam, idx, X in _eigenspaces(system, omega, mult, damped):
-        basis = system.station_states(X.T)                        # (k, n_st, 14)
+        basis = system.station_states(X.T, np.full(X.shape[1], lam))   # (k, n_st, 14)
         A = np.stack([basis[:, system.node_ends[nm][0][0], :] for nm in names], axis=1)
         A = A.reshape(basis.shape[0], -1).T                       # (dofs, k)
         B = ref[idx].reshape(idx.size, -1).T                      # (dofs, m)
@@ -290,15 +290,13 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
         raise ModelError("frequency_response: f must be a non-empty 1-D array of frequencies >= 0 Hz")
     responses, units, dof = excitation_and_responses(excite, respond, "frequency_response")
     omega = 2 * np.pi * f
-    system = GlobalSystem(model, float(omega.max()) if omega.size else 1.0)
+    system = NodalSystem(model, float(omega.max()) if omega.size else 1.0, stations="ends")
     system.rhs(omega[:1] if omega[0] > 0 else omega[-1:], excite)  # validate early
-
-    def rhs(w):
-        return system.rhs(w, excite)[:, :, None]
+    prescribed = system.prescribed(excite)
     # chunk by chunk: memory is bounded by a chunk's states, not by len(f)
     out = {r: np.empty(omega.shape, dtype=complex) for r in responses}
-    for idx, x in iter_states(system, omega, rhs, progress=progress):
-        states = system.station_states(x[:, :, 0])
+    for idx, x in iter_states(system, omega, lambda w: system.rhs(w, excite), progress=progress):
+        states = system.station_states(x, omega[idx], prescribed)
         for r in responses:
             out[r][idx] = evaluate(system, states, omega[idx], r, excitation=excite)
     return frf_dataset(f=f, responses=out, units=units, excite=excite,

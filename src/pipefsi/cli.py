@@ -14,8 +14,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from . import __version__
 from .errors import ModelError, PipefsiError
 from .units import to_si
@@ -193,6 +191,8 @@ def _frf_json(ds) -> dict:
 
 
 def _cmd_frf(args) -> int:
+    import numpy as np
+
     from .analysis import frequency_response
     from .io.modelfile import load
     fmin = _freq(args.fmin, "--fmin")

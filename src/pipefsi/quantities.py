@@ -6,7 +6,7 @@ import numpy as np
 
 from .errors import ModelError
 from .modal import interpolate
-from .solve.system import GlobalSystem, parse_location
+from .solve.nodal import NodalSystem, parse_location
 from .state import F, P, ZETA
 
 __all__ = ["NODE_QUANTITIES", "ELEMENT_QUANTITIES", "quantity_units", "evaluate"]
@@ -70,13 +70,13 @@ def _from_state(S: np.ndarray, q: str, omega: np.ndarray) -> np.ndarray:
     raise KeyError(q)
 
 
-def evaluate(system: GlobalSystem, states: np.ndarray, omega: np.ndarray, location: str,
+def evaluate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, location: str,
              excitation: str | None = None) -> np.ndarray:
     """Evaluate a response quantity from station states.
 
     Parameters
     ----------
-    system : GlobalSystem
+    system : NodalSystem
     states : (n, n_stations, 14) complex
         Physical global states per frequency (or per mode).
     omega : (n,) complex

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
 
 from .state import STATE_LONG_NAMES, STATE_NAMES, STATE_UNITS
+
+if TYPE_CHECKING:   # xarray is imported by the functions that build results (start-up time)
+    import xarray as xr
 
 __all__ = ["modes_dataset", "frf_dataset", "shapes_dataset"]
 
 
 def _var(dims, data, units: str, long_name: str) -> xr.Variable:
+    import xarray as xr
     return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name})
 
 
@@ -18,6 +23,7 @@ def modes_dataset(*, omega: np.ndarray, residual: np.ndarray, cluster: np.ndarra
                   energy: np.ndarray, energy_kinds: tuple[str, ...], kinds: list[str],
                   node_names: list[str], node_states: np.ndarray, attrs: dict) -> xr.Dataset:
     """Natural frequencies with damping, energy shares and node states."""
+    import xarray as xr
     f = omega.real / (2 * np.pi)
     absw = np.abs(omega)
     zeta = np.divide(omega.imag, absw, out=np.zeros_like(absw), where=absw > 0)
@@ -60,6 +66,7 @@ def frf_dataset(*, f: np.ndarray, responses: dict[str, np.ndarray],
                 units: dict[str, tuple[str, str]], excite: str, excite_unit: str,
                 attrs: dict) -> xr.Dataset:
     """Frequency response functions, one complex variable per response location."""
+    import xarray as xr
     data = {}
     for loc, h in responses.items():
         unit, long = units[loc]
@@ -76,6 +83,7 @@ def frf_dataset(*, f: np.ndarray, responses: dict[str, np.ndarray],
 def shapes_dataset(*, modes: xr.Dataset, element: list[str], distance: np.ndarray,
                    position: np.ndarray, states: np.ndarray) -> xr.Dataset:
     """Mode shapes along the lines: states at stations (points on elements)."""
+    import xarray as xr
     comps = list(STATE_NAMES)
     ds = xr.Dataset(
         {

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 
 from .errors import ModelError
 
@@ -42,6 +43,76 @@ def _registry():
     return pint.UnitRegistry()
 
 
+# Fast path for the common "<number> <unit>" strings of model files.  Importing
+# pint and building its registry takes about 0.3 s (and pint imports dask when
+# it is installed), which would dominate ``pipefsi check``; these units are
+# converted without pint.  Each factor is the one pint itself computes (not the
+# exact decimal: pint's litre is 0.0010000000000000002 m^3), so a value is
+# ``number * factor`` bit for bit as ``pint.Quantity(text).to(si).magnitude``
+# -- tests/test_startup.py checks every entry against pint.  Anything else (other
+# units, other spellings, a wrong dimension) goes to pint as before.
+#: unit expression (spaces as "*", "**" as "^") -> (SI unit of KINDS, factor)
+_FAST_UNITS: dict[str, tuple[str, float]] = {
+    **{u: ("m", f) for u, f in {
+        "m": 1.0, "mm": 0.001, "cm": 0.01, "dm": 0.1, "km": 1000.0, "um": 1e-06, "µm": 1e-06,
+        "μm": 1e-06, "in": 0.0254, "inch": 0.0254, "ft": 0.30479999999999996}.items()},
+    **{u: ("Pa", f) for u, f in {
+        "Pa": 1.0, "kPa": 1000.0, "MPa": 1000000.0, "GPa": 1000000000.0, "bar": 100000.0,
+        "mbar": 100.0, "psi": 6894.7572931683635, "N/m^2": 1.0, "N/mm^2": 1000000.0}.items()},
+    **{u: ("kg/m^3", f) for u, f in {
+        "kg/m^3": 1.0, "g/cm^3": 999.9999999999999, "kg/L": 999.9999999999999,
+        "kg/l": 999.9999999999999, "g/L": 0.9999999999999999, "g/l": 0.9999999999999999}.items()},
+    **{u: ("m^3", f) for u, f in {
+        "m^3": 1.0, "L": 0.0010000000000000002, "l": 0.0010000000000000002,
+        "mL": 1.0000000000000002e-06, "ml": 1.0000000000000002e-06,
+        "cm^3": 1.0000000000000002e-06, "mm^3": 1e-09, "dm^3": 0.0010000000000000002}.items()},
+    **{u: ("kg", f) for u, f in {"kg": 1.0, "g": 0.001}.items()},
+    **{u: ("Pa*s", f) for u, f in {"Pa*s": 1.0, "mPa*s": 0.001, "cP": 0.001}.items()},
+    **{u: ("m/s", f) for u, f in {"m/s": 1.0, "km/s": 1000.0, "mm/s": 0.001}.items()},
+    **{u: ("N/m", f) for u, f in {
+        "N/m": 1.0, "kN/m": 1000.0, "MN/m": 1000000.0, "N/mm": 1000.0,
+        "kN/mm": 1000000.0}.items()},
+    **{u: ("N*m", f) for u, f in {
+        "N*m/rad": 1.0, "N*m": 1.0, "kN*m/rad": 1000.0, "kN*m": 1000.0}.items()},
+    **{u: ("N*s/m", f) for u, f in {"N*s/m": 1.0, "kN*s/m": 1000.0}.items()},
+    **{u: ("N*m*s", f) for u, f in {"N*m*s/rad": 1.0, "N*m*s": 1.0}.items()},
+    "kg*m^2": ("kg*m^2", 1.0),
+    "Pa*s/m^3": ("Pa*s/m^3", 1.0),
+    "kg/m^4": ("kg/m^4", 1.0),
+    **{u: ("Hz", f) for u, f in {"Hz": 1.0, "kHz": 1000.0, "MHz": 1000000.0}.items()},
+    **{u: ("m^3/s", f) for u, f in {
+        "m^3/s": 1.0, "L/s": 0.0010000000000000002, "l/s": 0.0010000000000000002,
+        "L/min": 1.666666666666667e-05, "l/min": 1.666666666666667e-05}.items()},
+}
+_FAST_RE = re.compile(r"[ \t]*([-+]?)([0-9]+(?:\.[0-9]*)?|\.[0-9]+)([eE][-+]?[0-9]+)?[ \t]+"
+                      r"([^ \t].*?)[ \t]*", re.ASCII)
+_OP_SPACES = re.compile(r"[ \t]*([*/^])[ \t]*")
+
+
+def _fast_si(text: str, si: str) -> float | None:
+    """``text`` in the unit ``si`` without pint, or None if not a simple case."""
+    m = _FAST_RE.fullmatch(text)
+    if m is None:
+        return None
+    sign, digits, exponent, unit = m.groups()
+    unit = re.sub(r"[ \t]+", "*", _OP_SPACES.sub(r"\1", unit)).replace("**", "^")
+    entry = _FAST_UNITS.get(unit)
+    if entry is None or entry[0] != si:
+        return None
+    if exponent or "." in digits:
+        number = float(digits + (exponent or ""))
+    elif len(digits) > 1 and digits[0] == "0":
+        return None     # "007": pint's tokenizer does not read it as 7
+    else:
+        number = int(digits)   # as pint: an integer literal stays an int
+    if sign == "-":
+        number = number * -1   # as pint's unary minus
+    try:
+        return float(number * entry[1])
+    except OverflowError:      # a huge integer: pint reports it
+        return None
+
+
 def to_si(value: object, kind: str, where: str) -> float:
     """Convert a model-file value to a float in SI units.
 
@@ -64,6 +135,8 @@ def to_si(value: object, kind: str, where: str) -> float:
         raise ModelError(f"{where}: expected a {kind.replace('_', ' ')} ({example}), got {value!r}")
     if isinstance(value, (int, float)):
         v = float(value)
+    elif isinstance(value, str) and (v := _fast_si(value, si)) is not None:
+        pass
     elif isinstance(value, str):
         ureg = _registry()
         try:

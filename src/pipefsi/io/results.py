@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from ..errors import ModelError
+
+if TYPE_CHECKING:   # xarray is imported where a dataset is read (start-up time)
+    import xarray as xr
 
 __all__ = ["save_dataset", "load_dataset", "dataset_to_json", "SUFFIXES"]
 
@@ -95,6 +98,7 @@ def save_dataset(ds: xr.Dataset, path: str | Path, *, overwrite: bool = False,
 
 def load_dataset(path: str | Path) -> xr.Dataset:
     """Read a result written by :func:`save_dataset` as ``.nc``."""
+    import xarray as xr
     p = Path(path)
     with xr.open_dataset(p, engine="scipy") as ds:
         return _join_complex(ds.load())

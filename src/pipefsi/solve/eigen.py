@@ -1,13 +1,23 @@
-"""Complete natural frequencies of ``G(omega)``: counted, then computed.
+"""Complete natural frequencies of the node system: counted, then computed.
 
-Pipeline (PHYSICS.md sec. 7; research/numerics.md sec. 2):
+The function whose zeros are the natural frequencies is the entire
+``det G(omega)`` of the station-level system; it equals
+``det K(omega) * prod_e D_e(omega)`` up to a constant, ``K`` the node-level
+dynamic stiffness and ``D_e`` the clamped-end determinant of each line
+segment (:mod:`pipefsi.solve.nodal`), and that product is what is
+evaluated: one block elimination of the small ``K`` per point, vectorised
+over all points of an edge or circle.  ``K^-1`` (with a node inside every
+element, so that no mode is hidden at rest on all nodes) gives Beyn's
+moments.  Below, ``G`` stands for that pair.
+
+Pipeline:
 
 1. The band ``[omega_lo, omega_hi]`` is cut into rectangular cells in the
    complex ``omega`` plane, graded towards 0 so that rigid-body eigenvalues
    at ``omega = 0`` stay far from every contour.
 2. Per cell, the **argument principle** counts the eigenvalues inside: the
-   phase of ``det G`` (from the sparse LU: ``prod diag U`` and the parities
-   of its row and column permutations) is followed along the boundary,
+   phase of ``det G`` (the block pivots' determinants and the segments'
+   ``log D``) is followed along the boundary,
    sampled at the Gauss-Legendre nodes of each edge and bisected wherever a
    step exceeds ``pi/2``.  ``G`` is entire in ``omega``, so the winding
    number is the number of eigenvalues inside, multiplicity included.
@@ -46,12 +56,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse.linalg as spl
 
 from ..errors import SolverError
-from .system import GlobalSystem
+from .nodal import NodalSystem
 
-__all__ = ["EigenResult", "eigenvalues_in_band", "logdet"]
+__all__ = ["EigenResult", "eigenvalues_in_band"]
 
 log = logging.getLogger(__name__)
 
@@ -66,30 +75,6 @@ _EDGE_CLEARANCE = 0.15                # outward moves of the band ends (x width)
 _RANK_GAP = 1e-2                      # singular-value ratio that calls for a strict recount
 _CLUSTER_TOL = 1e-3                   # approximations this close (x cell width) refine together
 _MAX_ROUNDS = 8                       # re-layouts of cells whose refinement failed
-
-
-def _parity(p: np.ndarray) -> int:
-    """Sign of a permutation, by cycle labelling with pointer doubling."""
-    p = np.asarray(p, dtype=np.int64)
-    n = p.shape[0]
-    label = np.arange(n)
-    q = p.copy()
-    for _ in range(max(1, int(math.ceil(math.log2(max(n, 2)))) + 1)):
-        label = np.minimum(label, label[q])
-        q = q[q]
-    cycles = int(np.count_nonzero(label == np.arange(n)))
-    return -1 if (n - cycles) % 2 else 1
-
-
-def logdet(lu) -> complex:
-    """``log det`` of a matrix from its scipy SuperLU factorisation (complex)."""
-    dU = lu.U.diagonal()
-    s = _parity(lu.perm_r) * _parity(lu.perm_c)
-    with np.errstate(divide="ignore"):
-        val = np.sum(np.log(dU.astype(complex)))
-    if s < 0:
-        val += 1j * math.pi
-    return complex(val)
 
 
 def _wrap(x: float) -> float:
@@ -129,7 +114,7 @@ class _EdgeData:
 class _Sampler:
     """Factorisations of G at points of the complex plane, with caches."""
 
-    def __init__(self, system: GlobalSystem, real: bool, rng: np.random.Generator) -> None:
+    def __init__(self, system: NodalSystem, real: bool, rng: np.random.Generator) -> None:
         self.system = system
         self.real = real
         n = system.size
@@ -141,30 +126,41 @@ class _Sampler:
         self._edges: dict[tuple, _EdgeData] = {}
         self.memo: dict[tuple, object] = {}   #: refinement results, reused when a round is repeated
 
-    def lus(self, zs):
-        zs = np.atleast_1d(np.asarray(zs, dtype=complex))
-        data = self.system.values(zs)
-        for i in range(zs.shape[0]):
-            self.n_lu += 1
-            try:
-                yield spl.splu(self.system.matrix(None, data[i]))
-            except RuntimeError:
-                yield None  # exactly singular: zs[i] is an eigenvalue
+    def evaluate(self, zs, solve: bool = True):
+        """``log det`` (entire, up to a constant) and ``K^-1 V`` at many points.
 
-    def _phase_of(self, z: complex, lu) -> float:
-        if lu is None:
-            raise _NearEigenvalue(z)
-        ld = logdet(lu)
-        if not np.isfinite(ld.real):
-            raise _NearEigenvalue(z)
-        self._phase[z] = ld.imag
-        return ld.imag
+        Returns ``(logdet (n,), X (n, size, ell) or None)``; the phase of every
+        point is cached.  A non-finite log-determinant (an exactly singular
+        pivot: the point is an eigenvalue) raises ``_NearEigenvalue``.
+        """
+        zs = np.atleast_1d(np.asarray(zs, dtype=complex))
+        if zs.size == 0:
+            return np.zeros(0, complex), None
+        f = self.system.factorise(zs)
+        self.n_lu += zs.shape[0]
+        bad = ~np.isfinite(f.logdet)
+        if np.any(bad):
+            raise _NearEigenvalue(complex(zs[np.argmax(bad)]))
+        for z, ld in zip(zs, f.logdet):
+            self._phase[complex(z)] = float(ld.imag)
+        X = f.solve(self.V) if solve else None
+        if X is not None and not np.all(np.isfinite(X)):
+            raise _NearEigenvalue(complex(zs[np.argmax(~np.all(np.isfinite(X), axis=(1, 2)))]))
+        return f.logdet, X
+
+    def solve_at(self, z: complex, B: np.ndarray) -> np.ndarray | None:
+        """``K(z)^-1 B`` at one point (None where ``K(z)`` is exactly singular)."""
+        f = self.system.factorise(np.array([z]))
+        self.n_lu += 1
+        if not np.isfinite(f.logdet[0]):
+            return None
+        X = f.solve(B)[0]
+        return X if np.all(np.isfinite(X)) else None
 
     def phases(self, zs) -> list[float]:
         zs = [complex(z) for z in zs]
-        todo = [z for z in zs if z not in self._phase]
-        for z, lu in zip(todo, self.lus(todo)):
-            self._phase_of(z, lu)
+        todo = list(dict.fromkeys(z for z in zs if z not in self._phase))
+        self.evaluate(todo, solve=False)
         return [self._phase[z] for z in zs]
 
     def edge(self, z0: complex, z1: complex, strict: bool = False) -> _EdgeData:
@@ -180,13 +176,10 @@ class _Sampler:
         dz = z1 - z0
         nodes = z0 + _GL_T * dz
         if base is None:
-            S0 = np.zeros(self.V.shape, dtype=complex)
-            S1 = np.zeros(self.V.shape, dtype=complex)
-            for z, wgt, lu in zip(nodes, _GL_W, self.lus(nodes)):
-                self._phase_of(complex(z), lu)
-                X = lu.solve(self.V)
-                S0 += (0.5 * wgt * dz) * X
-                S1 += (0.5 * wgt * dz * z) * X
+            _, X = self.evaluate(nodes)
+            wq = 0.5 * _GL_W * dz
+            S0 = np.einsum("n,nij->ij", wq, X)
+            S1 = np.einsum("n,nij->ij", wq * nodes, X)
         else:
             S0, S1 = base.S0, base.S1
         ts = [0.0] + list(_GL_T) + [1.0]
@@ -327,17 +320,13 @@ def _circle_eval(s: _Sampler, c: complex, r: float, k: int):
         th = th[: n // 2]
     z = c + r * np.exp(1j * th)
     w = r * np.exp(1j * th) / n           # (1/2 pi j) dz
-    A0 = np.zeros(s.V.shape, dtype=complex)
-    A1 = np.zeros(s.V.shape, dtype=complex)
-    ph = []
     try:
-        for zj, wj, lu in zip(z, w, s.lus(z)):
-            ph.append(s._phase_of(complex(zj), lu))
-            X = lu.solve(s.V)
-            A0 += wj * X
-            A1 += (wj * (zj - c) / r) * X
+        ld, X = s.evaluate(z)
     except _NearEigenvalue:
         return -1, None, None
+    ph = [float(p) for p in ld.imag]
+    A0 = np.einsum("n,nij->ij", w, X)
+    A1 = np.einsum("n,nij->ij", w * (z - c) / r, X)
     if s.real:
         ph = ph + [-p for p in reversed(ph)]
         A0, A1 = 2 * A0.real, 2 * A1.real
@@ -473,10 +462,10 @@ def _polish_vectors(s: _Sampler, lam: np.ndarray, X: np.ndarray) -> np.ndarray:
             # the basis towards one null vector; the circle's basis is kept when good
             out[:, same] = X0
             continue
-        lu = next(s.lus([lam[i]]))
-        if lu is None:  # exactly singular in floating point: step off by a rounding unit
-            lu = next(s.lus([lam[i] + 4e-16 * max(abs(lam[i]), 1e-300)]))
-        Y = X0 if lu is None else lu.solve(X0)
+        Y = s.solve_at(lam[i], X0)
+        if Y is None:  # exactly singular in floating point: step off by a rounding unit
+            Y = s.solve_at(lam[i] + 4e-16 * max(abs(lam[i]), 1e-300), X0)
+        Y = X0 if Y is None else Y
         Y = np.linalg.qr(Y)[0] if np.all(np.isfinite(Y)) else X0
         r0 = max(_residual(s, lam[i], x) for x in X0.T)
         r1 = max(_residual(s, lam[i], x) for x in Y.T)
@@ -495,7 +484,7 @@ class EigenResult:
     """Eigenvalues (complex angular frequencies) and scaled eigenvectors of G.
 
     ``omega`` has shape ``(k,)``, ``vectors`` ``(size, k)`` (scaled unknowns;
-    convert with :meth:`GlobalSystem.station_states`), ``residual`` ``(k,)``,
+    convert with :meth:`NodalSystem.station_states`), ``residual`` ``(k,)``,
     ``cluster`` ``(k,)`` the index of the eigenspace each belongs to;
     ``counts`` lists each cell ``(x0, x1, count)``.
     """
@@ -576,14 +565,14 @@ def _move_edge(pending: list[_Cell], done: list, z: complex, make_cell, floor: f
             pending[0] = make_cell(cell.x0, max(x, cell.x1) + _EDGE_CLEARANCE * w)
 
 
-def eigenvalues_in_band(system: GlobalSystem, omega_lo: float, omega_hi: float, *,
+def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *,
                         damped: bool, max_damping_ratio: float = 0.5,
                         seed: int = 0) -> EigenResult:
     """All eigenvalues of ``G`` with ``omega_lo <= Re omega < omega_hi``.
 
     Parameters
     ----------
-    system : GlobalSystem
+    system : NodalSystem
         Built for ``omega_max`` at least the largest ``|omega|`` of the cells.
     omega_lo, omega_hi : float
         Band of the real part [rad/s], ``0 <= omega_lo < omega_hi``.

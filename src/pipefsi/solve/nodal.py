@@ -795,6 +795,7 @@ class Factorisation:
                  inertia: bool = False) -> None:
         self.system = system
         self.omega = omega
+        self._A = A
         n = omega.shape[0]
         done: set[int] = set()
         rows: dict[int, dict[int, np.ndarray]] = {}
@@ -871,6 +872,26 @@ class Factorisation:
         for p in range(sysm.n_blocks):
             x[:, sysm.block_unknowns[p], :] = y[p]
         return x[:, :, 0] if vec else x
+
+
+    def residual(self, x: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Relative residual ``|K x - b|_inf / (|K|_inf |x|_inf + |b|_inf)`` per frequency."""
+        sysm = self.system
+        x = np.asarray(x)
+        b = np.asarray(b)
+        vec = x.ndim == 2
+        if vec:
+            x, b = x[:, :, None], b[:, :, None]
+        r = -b.astype(complex)
+        rowsum = np.zeros((x.shape[0], sysm.size))
+        for (i, j), B in self._A.items():
+            ri, cj = sysm.block_unknowns[i], sysm.block_unknowns[j]
+            r[:, ri] += B @ x[:, cj]
+            rowsum[:, ri] += np.abs(B).sum(axis=2)
+        num = np.abs(r).max(axis=(1, 2))
+        den = rowsum.max(axis=1) * np.abs(x).max(axis=(1, 2)) + np.abs(b).max(axis=(1, 2))
+        with np.errstate(all="ignore"):
+            return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
 
 
 def _safe_inv(A: np.ndarray) -> np.ndarray:

@@ -11,12 +11,39 @@
   (:func:`frf_peaks` turns a measured FRF into them).
 """
 
-from .calibration import CalibrationResult, calibrate, frf_peaks
-from .params import latin_hypercube_points, parse_values, path_kind, random_points
-from .sensitivity import sensitivities, sensitivity_table
-from .runner import add_tracks, evaluate_point, sweep
-from .tracking import mac, mac_vectors, track
+import importlib as _importlib
+from typing import TYPE_CHECKING
+
+# Imported on first use (PEP 562): ``pipefsi.studies.cli`` (and so the
+# ``pipefsi`` command) must not pay for xarray and scipy.optimize.
+_LAZY = {
+    "CalibrationResult": ".calibration", "calibrate": ".calibration", "frf_peaks": ".calibration",
+    "latin_hypercube_points": ".params", "parse_values": ".params", "path_kind": ".params",
+    "random_points": ".params",
+    "sensitivities": ".sensitivity", "sensitivity_table": ".sensitivity",
+    "add_tracks": ".runner", "evaluate_point": ".runner", "sweep": ".runner",
+    "mac": ".tracking", "mac_vectors": ".tracking", "track": ".tracking",
+}
 
 __all__ = ["sweep", "add_tracks", "evaluate_point", "mac", "mac_vectors", "track",
            "sensitivities", "sensitivity_table", "calibrate", "CalibrationResult", "frf_peaks",
            "parse_values", "path_kind", "random_points", "latin_hypercube_points"]
+
+if TYPE_CHECKING:
+    from .calibration import CalibrationResult, calibrate, frf_peaks
+    from .params import latin_hypercube_points, parse_values, path_kind, random_points
+    from .runner import add_tracks, evaluate_point, sweep
+    from .sensitivity import sensitivities, sensitivity_table
+    from .tracking import mac, mac_vectors, track
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy.optimize import least_squares, linear_sum_assignment
 
 from ..errors import ModelError, SolverError
 from ..model import Model
@@ -155,6 +154,7 @@ def calibrate(model: Model, params: Mapping[str, tuple[float, float]],
     -------
     CalibrationResult
     """
+    from scipy.optimize import least_squares, linear_sum_assignment  # start-up time
     paths = list(params)
     if not paths:
         raise ModelError("calibrate: give at least one parameter with bounds")

@@ -7,8 +7,6 @@ import math
 import sys
 import time
 
-import numpy as np
-
 from ..errors import ModelError
 
 __all__ = ["add_parser", "run"]
@@ -115,6 +113,8 @@ def _parse_param(text: str) -> tuple[str, str]:
 
 
 def _points_json(ds) -> dict:
+    import numpy as np
+
     from .runner import _flat
     grid = None if "point" in ds.dims else [d for d in ds["status"].dims]
     if grid is None:
@@ -248,6 +248,8 @@ def _run_calibrate(args) -> int:
 
 def _run_sweep(args) -> int:
     """``pipefsi sweep``; exit status 1 if some points failed."""
+    import numpy as np
+
     from ..cli import _freq
     from ..io.modelfile import load
     from .runner import sweep

@@ -25,16 +25,18 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
-import xarray as xr
 
 from ..errors import ModelError, PipefsiError
 from ..model import Model
 from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_kind,
                      random_points)
 from .tracking import mac_vectors, track
+
+if TYPE_CHECKING:   # xarray is imported where a dataset is built (start-up time)
+    import xarray as xr
 
 __all__ = ["sweep", "evaluate_point", "SweepSpec"]
 
@@ -155,6 +157,7 @@ def _points(model, params, sampling, n, seed, free_names=False):
 
 # ---------------------------------------------------------------- dataset
 def _build(points, grid, kinds, spec, results, attrs) -> xr.Dataset:
+    import xarray as xr
     npt = len(points)
     status = np.array([results[i]["status"] if i in results else "pending" for i in range(npt)],
                       dtype=object)

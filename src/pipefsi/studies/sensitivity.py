@@ -25,21 +25,23 @@ frequencies.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-import scipy.sparse.linalg as spl
-import xarray as xr
 
 from ..errors import ModelError, SolverError
 from ..model import Model
 from .params import SI_UNITS, current_value, path_kind
+
+if TYPE_CHECKING:   # scipy and xarray are imported where used (start-up time)
+    import xarray as xr
 
 __all__ = ["sensitivities", "sensitivity_table"]
 
 
 def _left_basis(G, k: int, rng) -> np.ndarray:
     """Null space of ``G^H`` (n x k) by two steps of inverse iteration."""
+    import scipy.sparse.linalg as spl
     try:
         lu = spl.splu(G.conj().T.tocsc())
     except RuntimeError:
@@ -158,6 +160,7 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     f = omega.real / (2 * math.pi)
     el = np.divide(df * p0[None, :], f[:, None], out=np.zeros_like(df), where=f[:, None] != 0)
     coords = {"mode": modes["mode"].values, "parameter": params}
+    import xarray as xr
     return xr.Dataset(
         {"frequency": ("mode", f, {"units": "Hz", "long_name": "natural frequency"}),
          "dfrequency": (("mode", "parameter"), df,

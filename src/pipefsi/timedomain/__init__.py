@@ -4,8 +4,29 @@ See :mod:`pipefsi.timedomain.nilt` for the method and docs/transient.md for
 its verification.
 """
 
-from .nilt import NiltParameters, choose_parameters
-from .response import transient
-from .signals import Signal, parse_signal
+import importlib as _importlib
+from typing import TYPE_CHECKING
+
+# Imported on first use (PEP 562): ``pipefsi.timedomain.cli`` (and so the
+# ``pipefsi`` command) must not pay for the solver and xarray.
+_LAZY = {"NiltParameters": ".nilt", "choose_parameters": ".nilt", "transient": ".response",
+         "Signal": ".signals", "parse_signal": ".signals"}
 
 __all__ = ["NiltParameters", "Signal", "choose_parameters", "parse_signal", "transient"]
+
+if TYPE_CHECKING:
+    from .nilt import NiltParameters, choose_parameters
+    from .response import transient
+    from .signals import Signal, parse_signal
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
