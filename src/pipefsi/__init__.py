@@ -13,7 +13,7 @@ or :func:`frequency_response`.  Frequencies are in Hz, everything else SI.
 # and any other submodule, which are imported on first attribute access too.
 
 import importlib as _importlib
-from typing import TYPE_CHECKING
+TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (start-up)
 
 __version__ = "0.1.0"
 

@@ -292,11 +292,10 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
     omega = 2 * np.pi * f
     system = NodalSystem(model, float(omega.max()) if omega.size else 1.0, stations="ends")
     system.rhs(omega[:1] if omega[0] > 0 else omega[-1:], excite)  # validate early
-    prescribed = system.prescribed(excite)
     # chunk by chunk: memory is bounded by a chunk's states, not by len(f)
     out = {r: np.empty(omega.shape, dtype=complex) for r in responses}
     for idx, x in iter_states(system, omega, lambda w: system.rhs(w, excite), progress=progress):
-        states = system.station_states(x, omega[idx], prescribed)
+        states = system.station_states(x, omega[idx], excite)
         for r in responses:
             out[r][idx] = evaluate(system, states, omega[idx], r, excitation=excite)
     return frf_dataset(f=f, responses=out, units=units, excite=excite,

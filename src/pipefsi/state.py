@@ -72,17 +72,19 @@ NODE_DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 EXCITATION_DOFS = ("fx", "fy", "fz", "mx", "my", "mz", "q", "p")
 
 
-#: Per element end, the 7 state components that are node unknowns (equal at all
-#: ends meeting at a node): ``ux uy uz rx ry rz P``.
-END_DISPLACEMENTS = (0, 1, 2, 3, 4, 5, P)
-#: Their conjugates, the generalised forces ``g = (F, M, zeta)`` of an end.
-#: The pairs ``(u, F)``, ``(theta, M)`` and ``(P, zeta)`` are canonical (the
-#: field equations are Hamiltonian in them, so end stiffnesses are
-#: symmetric), and the node balance reads
-#: ``sum_start g(0) - sum_end g(l) + external = 0`` with the external force,
-#: moment and, in the P slot, ``zeta_out`` (liquid volume leaving the line).
-END_FORCES = (6, 7, 8, 9, 10, 11, ZETA)
-#: Node unknowns per element end.
+#: Per element end, the 7 state components that are the end's displacements:
+#: ``ux uy uz rx ry rz zeta``.  ``u, theta`` are shared by all ends meeting at
+#: a node; each end has its own ``zeta`` (the liquid volumes of the ends
+#: balance at the node, and their common pressure is the node's).
+END_DISPLACEMENTS = (0, 1, 2, 3, 4, 5, ZETA)
+#: Their conjugates, the generalised forces ``g = (F, M, -P)`` of an end.
+#: ``(u, F)``, ``(theta, M)`` and ``(zeta, -P)`` are canonical pairs: the
+#: field equations are Hamiltonian in them, so end stiffnesses are symmetric
+#: and, undamped, decrease with ``omega`` between their poles.
+END_FORCES = (6, 7, 8, 9, 10, 11, P)
+#: Sign of each of ``END_FORCES`` in ``g``.
+END_FORCE_SIGN = np.array([1.0] * 6 + [-1.0])
+#: Displacements per element end.
 N_END = 7
 
 
@@ -130,7 +132,7 @@ def state_rotation(R: np.ndarray) -> np.ndarray:
 
 
 def end_rotation(R: np.ndarray) -> np.ndarray:
-    """7x7 matrix mapping local end unknowns ``(u, theta, P)`` to the global frame.
+    """7x7 matrix mapping local end displacements ``(u, theta, zeta)`` to the global frame.
 
     ``q_global = Qe @ q_local`` with ``Qe = blockdiag(R, R, 1)``.
     """

@@ -69,7 +69,7 @@ def c0_dd(s1: np.ndarray, s2: np.ndarray, l: float | np.ndarray) -> np.ndarray:
     return 0.5 * l * l * sinhc(0.5 * (a + b)) * sinhc(0.5 * (a - b))
 
 
-_N_SERIES = 24  # terms of the small-argument series of D (see c1_dd)
+_N_SERIES = 14  # terms of the small-argument series of D (see c1_dd)
 
 
 def c1_dd(s1: np.ndarray, s2: np.ndarray, l: float | np.ndarray) -> np.ndarray:
@@ -79,8 +79,9 @@ def c1_dd(s1: np.ndarray, s2: np.ndarray, l: float | np.ndarray) -> np.ndarray:
     ``a = sqrt(s1) l``, ``b = sqrt(s2) l``, evaluated in three regimes:
 
     * ``max |a|^2 <= 4``: power series ``sum_k h_{k-1}(a^2, b^2) / (2k+1)!``
-      (``h_j`` complete homogeneous polynomials); 24 terms leave a remainder
-      below ``25 * 4^24 / 51! < 1e-50``;
+      (``h_j`` complete homogeneous polynomials, ``|h_{k-1}| <= k 4^(k-1)``);
+      14 terms leave a remainder below ``15 * 4^14 / 31! < 1e-24``, far
+      below the rounding of the leading term ``1/6``;
     * roots well apart, ``|a^2 - b^2| >= max|.|/4``: the quotient directly;
     * close roots: ``D = (cosh p sinhc q - sinhc p cosh q) / (2 a b)``,
       ``p, q = (a +- b)/2`` with the branch of ``b`` taken next to ``a``.

@@ -5,15 +5,16 @@ The element interface of the solver core.  Any element whose field equations
 and hoses; a bend in its rotating frame) gives, per frequency, a 14x14
 **end stiffness** ``K`` between its two ends::
 
-    [ -g(0) ]       [ q(0) ]      q = (u, theta, P)        (END_DISPLACEMENTS)
-    [  g(l) ]  = K  [ q(l) ],     g = (F, M, zeta)         (END_FORCES)
+    [ -g(0) ]       [ q(0) ]      q = (u, theta, zeta)     (END_DISPLACEMENTS)
+    [  g(l) ]  = K  [ q(l) ],     g = (F, M, -P)           (END_FORCES, END_FORCE_SIGN)
 
 ``-g(0)`` and ``g(l)`` are the generalised forces that the nodes exert on the
-element (force, moment and the liquid volume leaving it), so the node
-balance of :mod:`pipefsi.state` is ``sum_e K_e q = external``.  ``K`` is
-complex symmetric (reciprocity); undamped, it is real and decreases with
+element: force, moment and the end pressure (``+P(0)``, ``-P(l)``).  ``K``
+is complex symmetric (reciprocity); undamped, it is real and decreases with
 ``omega`` between its poles (a Foster function in the canonical pairs),
-which is what the Wittrick-Williams count needs.
+which is what the Wittrick-Williams count needs.  With the liquid volume as
+the displacement, ``K`` stays finite as ``omega -> 0`` (an incompressible
+or massless liquid gives no ill-conditioned terms).
 
 Stability at any frequency and length
 -------------------------------------
@@ -47,13 +48,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..state import END_DISPLACEMENTS, END_FORCES, N_END, N_STATE
+from ..state import END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE
 
 __all__ = ["END_ORDER", "to_end_order", "stiffness_from_transfer", "join",
            "segment_stiffness", "MAX_PIECE_KL"]
 
-#: State indices in end order ``(q, g)``.
+#: State indices in end order ``(q, g)``, and their signs.
 END_ORDER = np.array(END_DISPLACEMENTS + END_FORCES)
+END_SIGN = np.concatenate([np.ones(N_END), END_FORCE_SIGN])
 
 #: Bound on ``|lambda| h`` of the pieces whose field matrix is formed.
 MAX_PIECE_KL = 3.0
@@ -61,7 +63,8 @@ MAX_PIECE_KL = 3.0
 
 def to_end_order(T: np.ndarray) -> np.ndarray:
     """A state-space matrix ``(..., 14, 14)`` rewritten on ``(q, g)``."""
-    return T[..., END_ORDER[:, None], END_ORDER[None, :]]
+    s = END_SIGN
+    return T[..., END_ORDER[:, None], END_ORDER[None, :]] * (s[:, None] * s[None, :])
 
 
 def _logdet(M: np.ndarray) -> np.ndarray:
@@ -101,7 +104,21 @@ def stiffness_from_transfer(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return K, _logdet(T12)
 
 
-def join(KA: np.ndarray, KB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def negative_count(M: np.ndarray) -> np.ndarray:
+    """Number of negative eigenvalues of real symmetric ``(..., k, k)`` matrices.
+
+    Scaled by the square roots of the diagonal first (a congruence, so the
+    inertia is unchanged -- Sylvester), because the unknowns of different
+    kinds differ by many orders of magnitude.
+    """
+    Mr = 0.5 * (M + np.swapaxes(M, -1, -2)).real
+    d = np.abs(np.diagonal(Mr, axis1=-2, axis2=-1))
+    d = 1.0 / np.sqrt(np.where(d > 0, d, 1.0))
+    ev = np.linalg.eigvalsh(Mr * d[..., :, None] * d[..., None, :])
+    return np.count_nonzero(ev < 0, axis=-1)
+
+
+def join(KA: np.ndarray, KB: np.ndarray, *, count: bool = False):
     """Stiffness of two segments end to end, their common end condensed.
 
     Parameters
@@ -109,11 +126,19 @@ def join(KA: np.ndarray, KB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     KA, KB : (..., 14, 14) complex
         End stiffnesses of the first and the second segment (same frame).
 
+    count : bool, optional
+        Also return the number of negative eigenvalues of the pivot (real
+        frequencies of an undamped segment): the clamped-end resonances of
+        the joined segment below ``omega`` are those of its parts plus this
+        number (Wittrick & Williams 1971, substructures).
+
     Returns
     -------
     K : (..., 14, 14) complex
     logdet : (...,) complex
         ``log det(KA22 + KB11)``, the pivot of the condensation.
+    negative : (...,) int
+        With ``count``.
     """
     n = N_END
     a11, a12, a21, a22 = KA[..., :n, :n], KA[..., :n, n:], KA[..., n:, :n], KA[..., n:, n:]
@@ -126,6 +151,8 @@ def join(KA: np.ndarray, KB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     K[..., :n, n:] = -a12 @ XB
     K[..., n:, :n] = -b21 @ XA
     K[..., n:, n:] = b22 - b21 @ XB
+    if count:
+        return K, _logdet(pivot), negative_count(pivot)
     return K, _logdet(pivot)
 
 
@@ -136,8 +163,8 @@ def doublings(kmax: float, length: float) -> int:
 
 
 def segment_stiffness(field_matrices: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                      omega: np.ndarray, lengths: np.ndarray,
-                      kmax: float) -> tuple[np.ndarray, np.ndarray]:
+                      omega: np.ndarray, lengths: np.ndarray, kmax: float, *,
+                      count: bool = False):
     """End stiffness and clamped-end log-determinant of segments of given lengths.
 
     Parameters
@@ -150,8 +177,12 @@ def segment_stiffness(field_matrices: Callable[[np.ndarray, np.ndarray], np.ndar
     lengths : (k,) float
         Segment lengths [m], > 0.
     kmax : float
-        Bound on ``|lambda|`` [1/m] over ``|omega| <= max |omega|`` (sets the
-        pieces).
+        Bound on ``|lambda|`` [1/m] over the frequencies (sets the pieces).
+    count : bool, optional
+        Also count the clamped-end resonances below each (real) ``omega`` of
+        an undamped segment: a piece with ``|lambda| h <= 3`` has none, and
+        each join adds the negative eigenvalues of its pivot
+        (:func:`join`), once per pair of pieces it joins.
 
     Returns
     -------
@@ -159,21 +190,24 @@ def segment_stiffness(field_matrices: Callable[[np.ndarray, np.ndarray], np.ndar
         Local end stiffness per frequency and length.
     logdet : (n, k) complex
         ``log D = log det T12(l)`` up to a constant (sign).
+    clamped : (n, k) int
+        With ``count``: the clamped-end count ``J0`` of each segment.
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     L = np.atleast_1d(np.asarray(lengths, dtype=float))
-    n, k = omega.shape[0], L.shape[0]
-    K = np.empty((n, k, N_STATE, N_STATE), dtype=complex)
-    ld = np.empty((n, k), dtype=complex)
-    ms = np.array([doublings(kmax, float(x)) for x in L])
-    for m in np.unique(ms):
-        sel = np.flatnonzero(ms == m)
-        T = to_end_order(field_matrices(omega, L[sel] / 2.0 ** m))
-        Km, ldm = stiffness_from_transfer(T)
-        ldm = ldm * 2.0 ** m
-        for j in range(int(m)):
-            Km, lp = join(Km, Km)
-            ldm = ldm + lp * 2.0 ** (m - 1 - j)
-        K[:, sel] = Km
-        ld[:, sel] = ldm
+    ms = np.array([doublings(kmax, float(x)) for x in L], dtype=int)
+    K, ld = stiffness_from_transfer(to_end_order(field_matrices(omega, L / 2.0 ** ms)))
+    ld = ld * 2.0 ** ms
+    J0 = np.zeros(ld.shape, dtype=np.int64) if count else None
+    for j in range(int(ms.max(initial=0))):
+        sel = np.flatnonzero(ms > j)
+        Kj = K[:, sel] if sel.size < L.shape[0] else K
+        res = join(Kj, Kj, count=count)
+        K[:, sel] = res[0]
+        mult = 2 ** (ms[sel] - 1 - j)
+        ld[:, sel] += res[1] * mult
+        if count:
+            J0[:, sel] += res[2] * mult
+    if count:
+        return K, ld, J0
     return K, ld

@@ -474,9 +474,7 @@ def _polish_vectors(s: _Sampler, lam: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def _residual(s: _Sampler, z: complex, x: np.ndarray) -> float:
-    G = s.system.matrix(z)
-    normG = abs(G).sum(axis=0).max()
-    return float(np.linalg.norm(G @ x) / (normG * np.linalg.norm(x)))
+    return _matrix_residual(s.system, z, x)
 
 
 @dataclass
@@ -565,6 +563,120 @@ def _move_edge(pending: list[_Cell], done: list, z: complex, make_cell, floor: f
             pending[0] = make_cell(cell.x0, max(x, cell.x1) + _EDGE_CLEARANCE * w)
 
 
+def _ww_counts(system: NodalSystem, omegas: np.ndarray) -> np.ndarray:
+    """Wittrick-Williams counts at real frequencies (up to a common constant)."""
+    return system.factorise(np.asarray(omegas, dtype=float) + 0j, inertia=True).count
+
+
+def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, *,
+                         seed: int = 0, rtol: float = 1e-13) -> EigenResult:
+    """All natural frequencies of an undamped model in ``[omega_lo, omega_hi)``.
+
+    The Wittrick-Williams algorithm: the number of natural frequencies below
+    a real ``omega`` is the number of negative eigenvalues of the node
+    system's ``K(omega)`` (real symmetric, decreasing in ``omega`` between
+    its poles, counted on the block pivots by Sylvester's law) plus the
+    clamped-end resonances of its segments below ``omega`` (counted while
+    the segment stiffnesses are built, :func:`pipefsi.elements.stiffness.segment_stiffness`).
+    Bisection of every interval that holds eigenvalues, all intervals at
+    once, brackets each distinct frequency to ``rtol`` relative with its
+    multiplicity; the eigenvectors span the null space of ``K`` there
+    (two steps of inverse iteration with a sparse LU with pivoting).
+
+    Parameters
+    ----------
+    system : NodalSystem
+        Built with ``interior=True`` (so that no mode is at rest on all nodes).
+    omega_lo, omega_hi : float
+        Band [rad/s]; frequencies below ``1e-4 omega_hi`` (rigid-body modes)
+        are not searched.
+    seed : int
+        Seed of the random start of inverse iteration.
+    rtol : float
+        Relative width of the final brackets.
+    """
+    if not (0 <= omega_lo < omega_hi):
+        raise SolverError(f"invalid band [{omega_lo}, {omega_hi}]")
+    floor = 1e-4 * omega_hi
+    lo = max(omega_lo, floor)
+    grid = np.linspace(lo, omega_hi, 17)
+    c = _ww_counts(system, grid).astype(np.int64)
+    n_eval = grid.size
+    if np.any(np.diff(c) < 0):
+        raise SolverError("Wittrick-Williams counts decrease with frequency: the model's "
+                          "stiffness is not that of a conservative system")
+    counts = [(float(a), float(b), int(cb - ca)) for a, b, ca, cb
+              in zip(grid[:-1], grid[1:], c[:-1], c[1:])]
+    iv = [(grid[i], grid[i + 1], c[i], c[i + 1]) for i in range(grid.size - 1) if c[i + 1] > c[i]]
+    done: list[tuple[float, float, int]] = []
+    for _ in range(80):
+        wide = [t for t in iv if t[1] - t[0] > rtol * t[1]]
+        done += [(a, b, int(cb - ca)) for a, b, ca, cb in iv if b - a <= rtol * b]
+        if not wide:
+            break
+        mids = np.array([0.5 * (a + b) for a, b, _, _ in wide])
+        cm = _ww_counts(system, mids)
+        n_eval += mids.size
+        iv = []
+        for (a, b, ca, cb), m, cmid in zip(wide, mids, cm):
+            cmid = int(min(max(cmid, ca), cb))   # rounding next to an eigenvalue
+            if cmid > ca:
+                iv.append((a, m, ca, cmid))
+            if cb > cmid:
+                iv.append((m, b, cmid, cb))
+    else:  # pragma: no cover - 80 halvings reach any rtol above 1e-24
+        raise SolverError("Wittrick-Williams bisection did not converge")
+    done.sort()
+    rng = np.random.default_rng(seed)
+    out_l, out_x, out_r, out_c = [], [], [], []
+    for gi, (a, b, k) in enumerate(done):
+        lam = 0.5 * (a + b)
+        X = _null_space(system, lam, k, rng)
+        for j in range(k):
+            out_l.append(complex(lam))
+            out_x.append(X[:, j])
+            out_r.append(_matrix_residual(system, lam, X[:, j]))
+            out_c.append(gi)
+    lam = np.array(out_l, dtype=complex)
+    keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
+        else np.zeros(0, dtype=int)
+    n = system.size
+    return EigenResult(
+        omega=lam[keep],
+        vectors=np.array(out_x).T[:, keep] if keep.size else np.zeros((n, 0), complex),
+        residual=np.array(out_r)[keep] if keep.size else np.zeros(0),
+        cluster=np.array(out_c)[keep] if keep.size else np.zeros(0, int),
+        counts=counts, n_factorisations=n_eval)
+
+
+def _null_space(system: NodalSystem, lam: float, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Orthonormal basis ``(size, k)`` of the null space of ``K(lam)`` (inverse iteration)."""
+    import scipy.sparse.linalg as spl
+    M = system.matrix(complex(lam))
+    lu = None
+    for step in (0.0, 4e-16, 4e-15, 4e-14):
+        try:
+            lu = spl.splu(system.matrix(complex(lam * (1 + step))) if step else M)
+            break
+        except RuntimeError:
+            continue
+    if lu is None:
+        raise SolverError(f"no factorisation next to the eigenvalue {lam / (2 * math.pi):.6g} Hz")
+    X = rng.standard_normal((system.size, k + 2))
+    for _ in range(3):
+        X = lu.solve(X.astype(complex))
+        X = np.linalg.qr(X)[0]
+    # the k directions that K(lam) annihilates best
+    _, _, Vh = np.linalg.svd(M @ X)
+    return np.linalg.qr(X @ Vh.conj().T[:, -k:])[0]
+
+
+def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:
+    G = system.matrix(complex(z))
+    normG = abs(G).sum(axis=0).max()
+    return float(np.linalg.norm(G @ x) / (normG * np.linalg.norm(x)))
+
+
 def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *,
                         damped: bool, max_damping_ratio: float = 0.5,
                         seed: int = 0) -> EigenResult:
@@ -591,6 +703,8 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
     -------
     EigenResult
     """
+    if not damped:
+        return undamped_eigenvalues(system, omega_lo, omega_hi, seed=seed)
     if not (0 <= omega_lo < omega_hi):
         raise SolverError(f"invalid band [{omega_lo}, {omega_hi}]")
     rng = np.random.default_rng(seed)

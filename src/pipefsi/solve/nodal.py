@@ -50,11 +50,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..elements.point import Orifice
-from ..elements.stiffness import MAX_PIECE_KL, segment_stiffness
+from ..elements.stiffness import MAX_PIECE_KL, negative_count, segment_stiffness
 from ..elements.straight import LineProperties, field_matrices, line_properties, max_wavenumber
 from ..errors import ModelError
 from ..model import Model, Pipe
-from ..state import (END_DISPLACEMENTS, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
+from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
                      end_rotation, frame_rotation, state_rotation)
 
 __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "parse_location",
@@ -154,8 +154,7 @@ class _Segment:
     group: int                 #: index of its section group
     s0: float                  #: start distance along the element [m]
     length: float              #: [m]
-    dofs: np.ndarray           #: (14,) global unknown index per end unknown, -1 if none
-    prescribed: np.ndarray     #: (14,) value of a prescribed end unknown (P = 0 at open ends)
+    dofs: np.ndarray           #: (14,) global unknown of each end displacement, -1 if restrained
     rot: int                   #: index of its 14x14 end rotation
 
 
@@ -200,6 +199,7 @@ class NodalSystem:
         self._number_unknowns()
         self._build_segments()
         self._build_points()
+        self._build_scatter()
         self._order = _elimination_order(self.n_blocks, self._pairs)
 
     # ------------------------------------------------------------ layout
@@ -255,58 +255,78 @@ class NodalSystem:
 
     # --------------------------------------------------------- unknowns
     def _number_unknowns(self) -> None:
-        """Global unknowns and their blocks (one per rigid group, one per interior node)."""
+        """Global unknowns and their blocks (one per rigid group, one per interior node).
+
+        Per rigid group: its free ``u, theta``; per node: its pressure (not
+        at an open end) and the liquid volume of each element end meeting
+        there; the volumes of accumulators and orifices; per interior node
+        ``u, theta, P`` and the volumes of its two segment ends.
+        """
         model = self.model
         blocks: dict[str, list[int]] = {}
-        self.block_of: list[int] = []
-        self.unknown_scale: list[float] = []
-        self.node_dofs: dict[str, np.ndarray] = {}
+        block_of: list[int] = []
+        scales: list[float] = []
         self.unknown_names: list[str] = []
         self._block_names: list[str] = []
+        sc = self.scale
 
         def new(block: str, name: str, scale: float) -> int:
             if block not in blocks:
                 blocks[block] = []
                 self._block_names.append(block)
-            i = len(self.block_of)
+            i = len(block_of)
             blocks[block].append(i)
-            self.block_of.append(self._block_names.index(block))
-            self.unknown_scale.append(scale)
+            block_of.append(self._block_names.index(block))
+            scales.append(scale)
             self.unknown_names.append(name)
             return i
-        group_struct: dict[str, np.ndarray] = {}
+        struct: dict[str, np.ndarray] = {}
         for nd in model.nodes:
             g = self._groups[nd.name]
-            if g not in group_struct:
+            if g not in struct:
                 fixed_g = set().union(*[self.fixed[m.name] for m in model.nodes
                                         if self._groups[m.name] == g])
-                group_struct[g] = np.array([-1 if dof in fixed_g else
-                                            new(g, f"{g}:{dof}", self.q_scale[i])
-                                            for i, dof in enumerate(NODE_DOFS)])
+                struct[g] = np.array([-1 if dof in fixed_g else new(g, f"{g}:{dof}", sc[i])
+                                      for i, dof in enumerate(NODE_DOFS)])
+        #: per node: its 6 structural unknowns (-1 where restrained) and its pressure (-1 if open)
+        self.node_dofs: dict[str, np.ndarray] = {}
         for nd in model.nodes:
             g = self._groups[nd.name]
-            p = -1 if nd.fluid == "open" else new(g, f"{nd.name}:p", self.q_scale[6])
-            self.node_dofs[nd.name] = np.concatenate([group_struct[g], [p]])
+            p = -1 if nd.fluid == "open" else new(g, f"{nd.name}:p", sc[P])
+            self.node_dofs[nd.name] = np.concatenate([struct[g], [p]])
         self.acc_dof: dict[str, int] = {}
         for nd in model.nodes:
             if nd.accumulator is not None and nd.fluid != "open":
-                self.acc_dof[nd.name] = new(self._groups[nd.name], f"{nd.name}:volume",
-                                            self.scale[ZETA])
+                self.acc_dof[nd.name] = new(self._groups[nd.name], f"{nd.name}:volume", sc[ZETA])
         self.orifice_dof: dict[str, int] = {}
         for el in model.elements:
             if isinstance(el, Orifice):
                 self.orifice_dof[el.name] = new(self._groups[el.start], f"{el.name}:volume",
-                                                self.scale[ZETA])
-        self.interior_dofs: dict[str, np.ndarray] = {}
-        if self.interior:
-            for el in model.elements:
-                if isinstance(el, Pipe):
-                    self.interior_dofs[el.name] = np.array(
-                        [new(f"{el.name}@", f"{el.name}@{c}", self.q_scale[i])
-                         for i, c in enumerate(NODE_DOFS + ("p",))])
-        self.size = len(self.block_of)
-        self.block_of = np.array(self.block_of, dtype=int)
-        self.unknown_scale = np.array(self.unknown_scale)
+                                                sc[ZETA])
+        #: per line element: the points that bound its segments, each
+        #: (distance, 7 unknowns u theta P, volume unknown of the segment end
+        #: before it, of the segment start after it)
+        self.points: dict[str, list] = {}
+        for el in model.elements:
+            if not isinstance(el, Pipe):
+                continue
+            L = model.length(el.name)
+            gs, ge = self._groups[el.start], self._groups[el.end]
+            z0 = new(gs, f"{el.name}:zeta(0)", sc[ZETA])
+            pts = [(0.0, self.node_dofs[el.start], -1, z0)]
+            if self.interior:
+                blk = f"{el.name}@"
+                d = np.array([new(blk, f"{el.name}@{c}", sc[i]) for i, c in
+                              enumerate(NODE_DOFS)] + [new(blk, f"{el.name}@p", sc[P])])
+                za = new(blk, f"{el.name}@zeta-", sc[ZETA])
+                zb = new(blk, f"{el.name}@zeta+", sc[ZETA])
+                pts.append((INTERIOR_POINT * L, d, za, zb))
+            zl = new(ge, f"{el.name}:zeta(l)", sc[ZETA])
+            pts.append((L, self.node_dofs[el.end], zl, -1))
+            self.points[el.name] = pts
+        self.size = len(block_of)
+        self.block_of = np.array(block_of, dtype=int)
+        self.unknown_scale = np.array(scales)
         self.n_blocks = len(self._block_names)
         self.block_unknowns = [np.array(blocks[b], dtype=int) for b in self._block_names]
         self._pos_in_block = np.zeros(self.size, dtype=int)
@@ -327,8 +347,7 @@ class NodalSystem:
             if key not in self._group_keys:
                 self._group_keys.append(key)
             gi = self._group_keys.index(key)
-            R = frame_rotation(model.axis(el.name))
-            Qe = end_rotation(R)
+            Qe = end_rotation(frame_rotation(model.axis(el.name)))
             Q2 = np.zeros((2 * N_END, 2 * N_END))
             Q2[:N_END, :N_END] = Qe
             Q2[N_END:, N_END:] = Qe
@@ -336,37 +355,29 @@ class NodalSystem:
             if rk not in rots:
                 rots[rk] = len(self._rot)
                 self._rot.append(Q2)
-            L = model.length(el.name)
-            a = self.node_dofs[el.start]
-            b = self.node_dofs[el.end]
-            ends = [a, b]
-            cuts = [0.0, L]
-            if self.interior:
-                ends = [a, self.interior_dofs[el.name], b]
-                cuts = [0.0, INTERIOR_POINT * L, L]
-            for k in range(len(ends) - 1):
-                dofs = np.concatenate([ends[k], ends[k + 1]])
-                self._segments.append(_Segment(el.name, gi, cuts[k], cuts[k + 1] - cuts[k],
-                                               dofs, np.zeros(2 * N_END), rots[rk]))
+            pts = self.points[el.name]
+            for (s0, d0, _, z0), (s1, d1, z1, _) in zip(pts[:-1], pts[1:]):
+                dofs = np.concatenate([d0[:6], [z0], d1[:6], [z1]])
+                self._segments.append(_Segment(el.name, gi, s0, s1 - s0, dofs, rots[rk]))
         self._rot = np.array(self._rot) if self._rot else np.zeros((0, 14, 14))
         # distinct (group, length) per group, the stiffness evaluated once each
         self._lengths: list[np.ndarray] = []
         self._seg_len_idx = np.zeros(len(self._segments), dtype=int)
         for gi in range(len(self._group_keys)):
-            idx = [i for i, s in enumerate(self._segments) if s.group == gi]
-            Ls = np.array([self._segments[i].length for i in idx])
-            u, inv = np.unique(Ls, return_inverse=True)
+            idx = [i for i, sg in enumerate(self._segments) if sg.group == gi]
+            u, inv = np.unique(np.array([self._segments[i].length for i in idx]),
+                               return_inverse=True)
             self._lengths.append(u)
             self._seg_len_idx[idx] = inv
-        # block pairs touched by segments
         pairs = set()
-        for s in self._segments:
-            bl = {int(self.block_of[d]) for d in s.dofs if d >= 0}
+        for sg in self._segments:
+            bl = {int(self.block_of[d]) for d in sg.dofs if d >= 0}
             pairs |= {(i, j) for i in bl for j in bl}
         self._pairs = pairs
 
     def _build_points(self) -> None:
-        """Polynomial entries ``c0 + c1 omega + c2 omega^2`` of point components (scaled)."""
+        """Constant and polynomial entries ``c0 + c1 omega + c2 omega^2`` (scaled):
+        point components, and the node pressures as the ends' common ``-P``."""
         model = self.model
         rows, cols, coef = [], [], []
 
@@ -376,6 +387,10 @@ class NodalSystem:
             rows.append(r)
             cols.append(c)
             coef.append((c0, c1, c2))
+
+        def sym(r: int, c: int, v: float) -> None:
+            add(r, c, v)
+            add(c, r, v)
         for nd in model.nodes:
             dofs = self.node_dofs[nd.name]
             for i, dof in enumerate(NODE_DOFS):
@@ -392,18 +407,22 @@ class NodalSystem:
                         add(dofs[3 + i], dofs[3 + j], 0.0, 0.0, -nd.inertia[i, j])
             if nd.name in self.acc_dof:
                 acc, za = nd.accumulator, self.acc_dof[nd.name]
-                add(dofs[6], za, -1.0)
-                add(za, dofs[6], -1.0)
+                sym(dofs[6], za, -1.0)
                 # j omega Za = 1/Ca + j omega Rn - omega^2 Ln
                 add(za, za, 1.0 / acc.compliance, 1j * acc.resistance(model.fluid),
                     -acc.inertance(model.fluid))
+        # each end's generalised force -P(0) / +P(l) is the node's pressure:
+        # rows (K q)_zeta(0) - P = 0 and (K q)_zeta(l) + P = 0, and the node's
+        # volume balance sum_end zeta(l) - sum_start zeta(0) - zeta_out = 0
+        for pts in self.points.values():
+            for _, d, z_before, z_after in pts:
+                sym(z_after, d[6], -1.0)
+                sym(z_before, d[6], 1.0)
         for el in model.elements:
             if isinstance(el, Orifice):
                 zo = self.orifice_dof[el.name]
-                pa, pb = self.node_dofs[el.start][6], self.node_dofs[el.end][6]
-                for p, sgn in ((pa, -1.0), (pb, 1.0)):
-                    add(p, zo, sgn)
-                    add(zo, p, sgn)
+                sym(self.node_dofs[el.start][6], zo, -1.0)
+                sym(self.node_dofs[el.end][6], zo, 1.0)
                 add(zo, zo, 0.0, 1j * el.linear_resistance(model.fluid), -el.inertance)
         rows = np.array(rows, dtype=int)
         cols = np.array(cols, dtype=int)
@@ -416,74 +435,123 @@ class NodalSystem:
             self._pairs.add((int(self.block_of[r]), int(self.block_of[c])))
 
     # ------------------------------------------------------- evaluation
-    def segment_stiffness(self, group: int, omega: np.ndarray, lengths: np.ndarray):
+    def segment_stiffness(self, group: int, omega: np.ndarray, lengths: np.ndarray, *,
+                          count: bool = False):
         """Local end stiffness and ``log D`` of segments of one section group.
 
-        Returns ``(K (n, k, 14, 14), logdet (n, k))`` (physical units, local frame).
+        Returns ``(K (n, k, 14, 14), logdet (n, k))`` (physical units, local
+        frame), and with ``count`` the clamped-end counts ``(n, k)``.
         """
         p = self._props[self._group_keys[group]]
         kmax = self._kmax[self._group_keys[group]]
-        return segment_stiffness(lambda w, h: field_matrices(p, w, h), omega, lengths,
-                                 max(kmax, float(max_wavenumber(p, np.array(
-                                     [np.max(np.abs(omega))]))[0])))
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        if omega.size == 0:
+            k = np.atleast_1d(lengths).shape[0]
+            empty = (np.zeros((0, k, N_STATE, N_STATE), complex), np.zeros((0, k), complex))
+            return empty + ((np.zeros((0, k), np.int64),) if count else ())
+        wmax = float(np.max(np.abs(omega)))
+        if wmax > self.omega_max * (1 + 1e-9):
+            kmax = max(kmax, float(max_wavenumber(p, np.array([wmax], dtype=complex))[0]))
+        return segment_stiffness(lambda w, h: field_matrices(p, w, h), omega, lengths, kmax,
+                                 count=count)
 
     def element_stiffness(self, element: str, omega: np.ndarray, lengths: np.ndarray):
         """Local end stiffness of pieces of ``element`` of the given lengths."""
         key = id(self.model.element(element).section)
         return self.segment_stiffness(self._group_keys.index(key), omega, lengths)
 
-    def _segment_matrices(self, omega: np.ndarray):
-        """Scaled global end stiffness per segment ``(n, n_seg, 14, 14)`` and ``sum log D``."""
+    def _segment_matrices(self, omega: np.ndarray, count: bool = False):
+        """Scaled global end stiffness per segment ``(n, n_seg, 14, 14)``, ``sum log D``
+        and (with ``count``) the sum of the segments' clamped-end counts."""
         n = omega.shape[0]
         Ks = np.empty((n, len(self._segments), 14, 14), dtype=complex)
         ld = np.zeros(n, dtype=complex)
+        J0 = np.zeros(n, dtype=np.int64)
         for gi, Ls in enumerate(self._lengths):
-            idx = np.flatnonzero([s.group == gi for s in self._segments])
-            K, lds = self.segment_stiffness(gi, omega, Ls)
+            idx = self._group_segments[gi]
+            res = self.segment_stiffness(gi, omega, Ls, count=count)
+            K, lds = res[0], res[1]
             li = self._seg_len_idx[idx]
             ld += lds[:, li].sum(axis=1)
+            if count:
+                J0 += res[2][:, li].sum(axis=1)
             Ks[:, idx] = K[:, li]
-        rot = np.array([s.rot for s in self._segments])
-        Q = self._rot[rot]                                  # (n_seg, 14, 14)
-        Ks = Q @ Ks @ np.swapaxes(Q, 1, 2)
-        d = np.concatenate([self.q_scale, self.q_scale])
-        Ks *= (d[:, None] * d[None, :]) / self.force_scale
+        if not self._aligned:
+            Q = self._seg_rot
+            Ks = Q @ Ks @ self._seg_rotT
+        Ks *= self._seg_scale
+        if count:
+            return Ks, ld, J0
         return Ks, ld
 
-    def blocks(self, omega: np.ndarray) -> tuple[dict, np.ndarray]:
+    def _build_scatter(self) -> None:
+        """Where every segment and point entry goes in the flat block storage."""
+        bs = [u.size for u in self.block_unknowns]
+        self._pair_list = sorted(self._pairs)
+        self._pair_off = {}
+        off = 0
+        for i, j in self._pair_list:
+            self._pair_off[(i, j)] = off
+            off += bs[i] * bs[j]
+        self._flat_size = off
+        n_seg = len(self._segments)
+        tgt, src = [], []
+        for k, sg in enumerate(self._segments):
+            live = np.flatnonzero(sg.dofs >= 0)
+            g = sg.dofs[live]
+            bi = self.block_of[g]
+            pi = self._pos_in_block[g]
+            for a, (ba, pa) in enumerate(zip(bi, pi)):
+                for b, (bb, pb) in enumerate(zip(bi, pi)):
+                    tgt.append(self._pair_off[(int(ba), int(bb))] + pa * bs[bb] + pb)
+                    src.append(k * 196 + live[a] * 14 + live[b])
+        for t, (r, c) in enumerate(zip(self._pt_rows, self._pt_cols)):
+            br, bc = int(self.block_of[r]), int(self.block_of[c])
+            tgt.append(self._pair_off[(br, bc)] + self._pos_in_block[r] * bs[bc]
+                       + self._pos_in_block[c])
+            src.append(n_seg * 196 + t)
+        n_src = n_seg * 196 + self._pt_rows.size
+        self._scatter = sp.csr_matrix((np.ones(len(tgt)), (np.array(tgt, dtype=np.int64),
+                                                           np.array(src, dtype=np.int64))),
+                                      shape=(self._flat_size, n_src))
+        self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
+                                for gi in range(len(self._lengths))]
+        rot = np.array([sg.rot for sg in self._segments], dtype=int)
+        self._seg_rot = self._rot[rot] if rot.size else np.zeros((0, 14, 14))
+        self._seg_rotT = np.ascontiguousarray(np.swapaxes(self._seg_rot, 1, 2))
+        self._aligned = bool(np.all([np.array_equal(Q, np.eye(14)) for Q in self._rot]))
+        d = np.concatenate([self.q_scale, self.q_scale])
+        self._seg_scale = (d[:, None] * d[None, :]) / self.force_scale
+
+    def blocks(self, omega: np.ndarray, count: bool = False):
         """Block entries of the scaled ``K`` at each frequency.
 
         Returns
         -------
         A : dict (i, j) -> (n, b_i, b_j) complex
-            Nonzero blocks between unknown blocks.
+            Nonzero blocks between unknown blocks (views into one array).
         logd : (n,) complex
             ``sum log D`` of the line segments.
+        clamped : (n,) int
+            With ``count``: the segments' clamped-end resonances below each
+            (real) ``omega`` of an undamped model.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         n = omega.shape[0]
-        bs = [u.size for u in self.block_unknowns]
-        A = {(i, j): np.zeros((n, bs[i], bs[j]), dtype=complex) for i, j in self._pairs}
-        Ks, ld = self._segment_matrices(omega)
-        for k, s in enumerate(self._segments):
-            live = np.flatnonzero(s.dofs >= 0)
-            g = s.dofs[live]
-            blk = self.block_of[g]
-            pos = self._pos_in_block[g]
-            Kk = Ks[:, k][:, live[:, None], live[None, :]]
-            for bi in np.unique(blk):
-                ri = blk == bi
-                for bj in np.unique(blk):
-                    cj = blk == bj
-                    A[(int(bi), int(bj))][:, pos[ri][:, None], pos[cj][None, :]] += \
-                        Kk[:, ri][:, :, cj]
+        res = self._segment_matrices(omega, count=count)
+        Ks, ld = res[0], res[1]
+        vals = Ks.reshape(n, -1)
         if self._pt_rows.size:
             c = self._pt_coef
             w = omega[:, None]
-            vals = c[:, 0] + w * (c[:, 1] + w * c[:, 2])
-            for t, (r, cc) in enumerate(zip(self._pt_rows, self._pt_cols)):
-                A[(int(self.block_of[r]), int(self.block_of[cc]))][
-                    :, self._pos_in_block[r], self._pos_in_block[cc]] += vals[:, t]
+            vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
+        flat = np.ascontiguousarray((self._scatter @ vals.T).T)
+        bs = [u.size for u in self.block_unknowns]
+        A = {}
+        for (i, j), off in self._pair_off.items():
+            A[(i, j)] = flat[:, off:off + bs[i] * bs[j]].reshape(n, bs[i], bs[j])
+        if count:
+            return A, ld, res[2]
         return A, ld
 
     def matrix(self, omega: complex) -> sp.csc_matrix:
@@ -499,10 +567,18 @@ class NodalSystem:
                              shape=(self.size, self.size))
 
     def factorise(self, omega: np.ndarray, *, inertia: bool = False) -> "Factorisation":
-        """Factorise the scaled ``K`` at every frequency (block elimination)."""
+        """Factorise the scaled ``K`` at every frequency (block elimination).
+
+        With ``inertia`` (real frequencies, undamped model) the factorisation
+        also counts the natural frequencies below each ``omega``
+        (:attr:`Factorisation.count`, Wittrick-Williams).
+        """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-        A, ld = self.blocks(omega)
-        return Factorisation(self, omega, A, ld, inertia=inertia)
+        if inertia:
+            A, ld, J0 = self.blocks(omega, count=True)
+        else:
+            (A, ld), J0 = self.blocks(omega), None
+        return Factorisation(self, omega, A, ld, inertia=inertia, clamped=J0)
 
     # ------------------------------------------------- excitation, states
     def rhs(self, omega: np.ndarray, location: str) -> np.ndarray:
@@ -520,69 +596,48 @@ class NodalSystem:
         nd = self.model.node(name)
         b = np.zeros((omega.shape[0], self.size), dtype=complex)
         dofs = self.node_dofs[nd.name]
+        us = self.unknown_scale / self.force_scale
         if dof in _FORCE_DOFS:
             i = _FORCE_DOFS.index(dof)
             if NODE_DOFS[i] in self.fixed[nd.name] or dofs[i] < 0:
                 raise ModelError(f"excitation {location!r}: node {name!r} is rigidly restrained "
                                  f"in {NODE_DOFS[i]}, a load there does nothing")
-            b[:, dofs[i]] = self.unknown_scale[dofs[i]] / self.force_scale
+            b[:, dofs[i]] = us[dofs[i]]
         elif dof == "q":
             if nd.fluid == "open":
                 raise ModelError(f"excitation {location!r}: node {name!r} is open to a reservoir "
                                  "(P = 0); a flow source there does not enter the line")
             if np.any(omega == 0):
                 raise ModelError(f"excitation {location!r}: a volume-flow source needs frequency > 0")
-            # the P slot balances the volume leaving the line: a source is -V_in
-            b[:, dofs[6]] = -(1.0 / (1j * omega)) * self.unknown_scale[dofs[6]] / self.force_scale
+            # the volume balance: zeta_out = -V_in
+            b[:, dofs[6]] = -(1.0 / (1j * omega)) * us[dofs[6]]
         elif dof == "p":
             if nd.fluid != "open":
                 raise ModelError(f"excitation {location!r}: a pressure excitation acts at an open "
                                  f"end (fluid = \"open\"); node {name!r} is not one")
-            b -= self._prescribed_column(omega, nd.name)
+            # (K q)_zeta(0) = P and (K q)_zeta(l) = -P at the ends meeting there
+            for pts in self.points.values():
+                for _, d, z_before, z_after in (pts[0], pts[-1]):
+                    if d is not dofs:
+                        continue
+                    if z_after >= 0:
+                        b[:, z_after] += us[z_after]
+                    if z_before >= 0:
+                        b[:, z_before] -= us[z_before]
         else:
             raise ModelError(f"excitation {location!r}: unknown DOF {dof!r}; allowed: "
                              f"{', '.join(_FORCE_DOFS)}, q, p")
         return b
 
-    def _prescribed_column(self, omega: np.ndarray, node: str) -> np.ndarray:
-        """Scaled ``K`` column of a unit pressure at the open node ``node``."""
-        out = np.zeros((omega.shape[0], self.size), dtype=complex)
-        Ks, _ = self._segment_matrices(omega)
-        col_scale = 1.0 / self.q_scale[6]   # the prescribed P = 1 Pa in scaled units
-        for k, s in enumerate(self._segments):
-            for end, nd in ((0, self.model.element(s.element).start),
-                            (1, self.model.element(s.element).end)):
-                if nd != node or (end == 0 and s.s0 > 0) or \
-                        (end == 1 and s.s0 + s.length < self.model.length(s.element) - 1e-12):
-                    continue
-                c = end * N_END + 6
-                live = np.flatnonzero(s.dofs >= 0)
-                out[:, s.dofs[live]] += Ks[:, k][:, live, c] * col_scale
-        return out
-
-    def prescribed(self, location: str | None) -> dict[str, float]:
-        """Prescribed node pressures of an excitation: ``{node: 1.0}`` for ``NODE:p``."""
-        if location is None:
-            return {}
-        name, _, dof = parse_location(location)
-        return {name: 1.0} if dof == "p" else {}
-
-    def node_values(self, x: np.ndarray, prescribed: dict[str, float] | None = None) -> dict:
-        """Physical node unknowns ``q`` (global, 7) per node from scaled solutions ``x (n, size)``."""
-        x = np.asarray(x)
-        out = {}
-        for nd in self.model.nodes:
-            d = self.node_dofs[nd.name]
-            q = np.zeros(x.shape[:-1] + (N_END,), dtype=complex)
-            live = d >= 0
-            q[..., live] = x[..., d[live]] * self.unknown_scale[d[live]]
-            if prescribed and nd.name in prescribed:
-                q[..., 6] = prescribed[nd.name]
-            out[nd.name] = q
+    def _values(self, x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Physical values of unknowns ``idx`` (0 where ``idx < 0``) from scaled ``x (n, size)``."""
+        out = np.zeros(x.shape[:-1] + idx.shape, dtype=complex)
+        live = idx >= 0
+        out[..., live] = x[..., idx[live]] * self.unknown_scale[idx[live]]
         return out
 
     def station_states(self, x: np.ndarray, omega: np.ndarray,
-                       prescribed: dict[str, float] | None = None) -> np.ndarray:
+                       excitation: str | None = None) -> np.ndarray:
         """Physical global states at every station from scaled solutions.
 
         Parameters
@@ -590,8 +645,8 @@ class NodalSystem:
         x : (n, size) complex
             Scaled solutions (modes or responses), one per frequency.
         omega : (n,) complex
-        prescribed : dict, optional
-            Prescribed open-end pressures (:meth:`prescribed`).
+        excitation : str, optional
+            The excitation (``NODE:p`` prescribes 1 Pa at an open end).
 
         Returns
         -------
@@ -600,57 +655,57 @@ class NodalSystem:
         x = np.atleast_2d(np.asarray(x))
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         n = x.shape[0]
-        q = self.node_values(x, prescribed)
+        prescribed = None
+        if excitation is not None:
+            name, _, dof = parse_location(excitation)
+            prescribed = name if dof == "p" else None
         out = np.zeros((n, self.n_stations, N_STATE), dtype=complex)
         for el in self.model.elements:
             m = self.meshes[el.name]
             if m.kind == "line":
                 s = np.linspace(0.0, m.length, m.pieces + 1)
-                out[:, m.first_station:m.last_station + 1] = self._line_states(
-                    x, omega, q, el, s)
+                out[:, m.first_station:m.last_station + 1] = self._line_states(x, omega, el, s)
         for el in self.model.elements:
             if isinstance(el, Orifice):
-                self._orifice_states(out, x, omega, q, el)
+                self._orifice_states(out, x, omega, el, prescribed)
         return out
 
-    def _line_states(self, x, omega, q, el, s: np.ndarray) -> np.ndarray:
+    def _line_states(self, x, omega, el, s: np.ndarray) -> np.ndarray:
         """Global states at distances ``s`` along line element ``el`` (BVP on each segment)."""
         Q = self.meshes[el.name].Q
         Qe = end_rotation(Q[:3, :3])
         L = self.model.length(el.name)
-        pts = [(0.0, q[el.start])]
-        if self.interior:
-            d = self.interior_dofs[el.name]
-            pts.append((INTERIOR_POINT * L, x[:, d] * self.unknown_scale[d]))
-        pts.append((L, q[el.end]))
+        pts = self.points[el.name]
         out = np.empty((x.shape[0], s.shape[0], N_STATE), dtype=complex)
-        for (a, qa), (b, qb) in zip(pts[:-1], pts[1:]):
+        for (a, d0, _, z0), (b, d1, z1, _) in zip(pts[:-1], pts[1:]):
             last = b == L
             sel = np.flatnonzero((s >= a - 1e-12 * L) & ((s < b) | (last & (s <= b + 1e-12 * L))))
             if sel.size == 0:
                 continue
-            ql0 = qa @ Qe           # local: Qe^T q per row
-            ql1 = qb @ Qe
-            Sl = states_between(self, el.name, omega, ql0, ql1, b - a,
+            q0 = self._values(x, np.concatenate([d0[:6], [z0]])) @ Qe   # local: Qe^T q per row
+            q1 = self._values(x, np.concatenate([d1[:6], [z1]])) @ Qe
+            Sl = states_between(self, el.name, omega, q0, q1, b - a,
                                 np.clip(s[sel] - a, 0.0, b - a))
             out[:, sel] = Sl @ Q.T
         return out
 
-    def _orifice_states(self, out, x, omega, q, el) -> None:
+    def _orifice_states(self, out, x, omega, el, prescribed) -> None:
         """States at an orifice's two stations: ``u, theta`` of its (shared) nodes,
         the force through it from the balance of the nodes on one side, ``zeta``
         its volume, ``P`` each side's pressure."""
         m = self.meshes[el.name]
-        zo = self.orifice_dof[el.name]
-        zeta = x[:, zo] * self.unknown_scale[zo]
-        F = self._force_through(out, omega, q, el)
+        zeta = self._values(x, np.array([self.orifice_dof[el.name]]))[:, 0]
+        F = self._force_through(out, omega, x, el)
         for st, nd in ((m.first_station, el.start), (m.last_station, el.end)):
-            out[:, st, 0:6] = q[nd][:, 0:6]
+            q = self._values(x, self.node_dofs[nd])
+            if prescribed == nd:
+                q[:, 6] = 1.0
+            out[:, st, 0:6] = q[:, 0:6]
             out[:, st, 6:12] = F
-            out[:, st, P] = q[nd][:, 6]
+            out[:, st, P] = q[:, 6]
             out[:, st, ZETA] = zeta
 
-    def _force_through(self, out, omega, q, el) -> np.ndarray:
+    def _force_through(self, out, omega, x, el) -> np.ndarray:
         """Force and moment (6) through an orifice: the balance of the nodes on its end side."""
         side = _side_nodes(self.model, el)
         n = omega.shape[0]
@@ -672,8 +727,9 @@ class NodalSystem:
                     F += out[:, mo.first_station, 6:12]
                 if other.end == nm and (isinstance(other, Pipe) or other.start not in nodes):
                     F -= out[:, mo.last_station, 6:12]
-            u = q[nm][:, 0:3]
-            th = q[nm][:, 3:6]
+            qn = self._values(x, self.node_dofs[nm])
+            u = qn[:, 0:3]
+            th = qn[:, 3:6]
             w2 = omega[:, None] ** 2
             F[:, 0:3] += w2 * nd.total_mass * u
             F[:, 3:6] += w2 * (th @ nd.inertia)
@@ -740,10 +796,10 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
         fe = fe[:, :, 0]
         for j in at0:
             out[:, j, qd] = q0
-            out[:, j, gd] = -fe[:, :N_END]
+            out[:, j, gd] = -fe[:, :N_END] * END_FORCE_SIGN
         for j in at1:
             out[:, j, qd] = q1
-            out[:, j, gd] = fe[:, N_END:]
+            out[:, j, gd] = fe[:, N_END:] * END_FORCE_SIGN
     if inner.size:
         KA, _ = system.element_stiffness(element, omega, s[inner])
         KB, _ = system.element_stiffness(element, omega, length - s[inner])
@@ -753,7 +809,7 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
         qs = -np.linalg.solve(pivot, rhs)
         gs = KA[..., n7:, :n7] @ q0[:, None, :, None] + KA[..., n7:, n7:] @ qs
         out[:, inner[:, None], np.array(qd)[None, :]] = qs[..., 0]
-        out[:, inner[:, None], np.array(gd)[None, :]] = gs[..., 0]
+        out[:, inner[:, None], np.array(gd)[None, :]] = gs[..., 0] * END_FORCE_SIGN
     return out
 
 
@@ -789,10 +845,14 @@ class Factorisation:
     negative : (n,) int or None
         With ``inertia=True`` (real symmetric ``K``): the number of negative
         eigenvalues of ``K_s`` (Sylvester's law on the block pivots).
+    count : (n,) int or None
+        With ``inertia=True``: ``negative + clamped``, the Wittrick-Williams
+        count of natural frequencies below each ``omega`` (plus a constant:
+        the count at ``omega -> 0+`` of rigid-body and static liquid states).
     """
 
     def __init__(self, system: NodalSystem, omega: np.ndarray, A: dict, logd: np.ndarray, *,
-                 inertia: bool = False) -> None:
+                 inertia: bool = False, clamped: np.ndarray | None = None) -> None:
         self.system = system
         self.omega = omega
         self._A = A
@@ -812,8 +872,7 @@ class Factorisation:
                 if App is None:  # pragma: no cover - every block has a diagonal
                     raise AssertionError("block without diagonal")
                 if inertia:
-                    ev = np.linalg.eigvalsh(0.5 * (App + np.conj(np.swapaxes(App, 1, 2))).real)
-                    neg += np.count_nonzero(ev < 0, axis=1)
+                    neg += negative_count(App)
                 sign, la = np.linalg.slogdet(App)
                 ld = ld + la + 1j * np.angle(sign)
                 inv = _safe_inv(App)
@@ -838,6 +897,7 @@ class Factorisation:
                 done.add(p)
         self.logdet = ld
         self.negative = neg
+        self.count = None if neg is None else neg + (0 if clamped is None else clamped)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """Solve ``K_s x = b`` at every frequency.

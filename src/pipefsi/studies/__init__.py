@@ -12,7 +12,7 @@
 """
 
 import importlib as _importlib
-from typing import TYPE_CHECKING
+TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (start-up)
 
 # Imported on first use (PEP 562): ``pipefsi.studies.cli`` (and so the
 # ``pipefsi`` command) must not pay for xarray and scipy.optimize.

@@ -5,7 +5,7 @@ its verification.
 """
 
 import importlib as _importlib
-from typing import TYPE_CHECKING
+TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (start-up)
 
 # Imported on first use (PEP 562): ``pipefsi.timedomain.cli`` (and so the
 # ``pipefsi`` command) must not pay for the solver and xarray.
