@@ -149,12 +149,14 @@ class _Sampler:
         return f.logdet, X
 
     def solve_at(self, z: complex, B: np.ndarray) -> np.ndarray | None:
-        """``K(z)^-1 B`` at one point (None where ``K(z)`` is exactly singular)."""
-        f = self.system.factorise(np.array([z]))
+        """``K(z)^-1 B`` at one point by a sparse LU with partial pivoting (at an
+        eigenvalue a block pivot may be singular too); None where exactly singular."""
+        import scipy.sparse.linalg as spl
         self.n_lu += 1
-        if not np.isfinite(f.logdet[0]):
+        try:
+            X = spl.splu(self.system.matrix(complex(z))).solve(np.asarray(B, dtype=complex))
+        except RuntimeError:
             return None
-        X = f.solve(B)[0]
         return X if np.all(np.isfinite(X)) else None
 
     def phases(self, zs) -> list[float]:
@@ -627,15 +629,25 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     else:  # pragma: no cover - 80 halvings reach any rtol above 1e-24
         raise SolverError("Wittrick-Williams bisection did not converge")
     done.sort()
+    # brackets that touch (rounding next to a multiple eigenvalue can split its
+    # count between two neighbouring brackets) form one cluster
+    clusters: list[list] = []
+    for a, b, k in done:
+        if clusters and a - clusters[-1][1] <= 1e-10 * b:
+            clusters[-1][1] = b
+            clusters[-1][2] += k
+        else:
+            clusters.append([a, b, k])
     rng = np.random.default_rng(seed)
     out_l, out_x, out_r, out_c = [], [], [], []
-    for gi, (a, b, k) in enumerate(done):
-        lam = 0.5 * (a + b)
-        X = _null_space(system, lam, k, rng)
+    for gi, (a, b, k) in enumerate(clusters):
+        lam0 = 0.5 * (a + b)
+        X = _null_space(system, lam0, k, rng)
+        lams, X = _rayleigh(system, lam0, X)
         for j in range(k):
-            out_l.append(complex(lam))
+            out_l.append(complex(lams[j].real))
             out_x.append(X[:, j])
-            out_r.append(_matrix_residual(system, lam, X[:, j]))
+            out_r.append(_matrix_residual(system, lams[j], X[:, j]))
             out_c.append(gi)
     lam = np.array(out_l, dtype=complex)
     keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
@@ -669,6 +681,59 @@ def _null_space(system: NodalSystem, lam: float, k: int, rng: np.random.Generato
     # the k directions that K(lam) annihilates best
     _, _, Vh = np.linalg.svd(M @ X)
     return np.linalg.qr(X @ Vh.conj().T[:, -k:])[0]
+
+
+def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = True):
+    """Refine a cluster of eigenvalues and its basis: two steps of residual
+    inverse iteration ``X <- K(lam)^-1 K'(lam) X`` (sparse LU with pivoting),
+    each followed by the eigenvalues of the projected pencil
+    ``X^T K(lam) X + mu X^T K'(lam) X`` (Newton on the nonlinear Rayleigh
+    functional of the symmetric ``K``; quadratic convergence).
+
+    Returns the refined eigenvalues and the rotated, normalised basis.  A
+    step larger than ``1e-6 |lam|`` is not a correction and is not taken.
+    """
+    import scipy.sparse.linalg as spl
+    lam0 = complex(lam)
+    lams = np.full(X.shape[1], lam0)
+    Y = np.eye(X.shape[1])
+    for _ in range(2):
+        h = 1e-6 * abs(lam)
+        K0 = system.matrix(complex(lam))
+        dK = (system.matrix(complex(lam + h)) - system.matrix(complex(lam - h))) / (2 * h)
+        try:
+            Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
+        except RuntimeError:
+            break
+        if not np.all(np.isfinite(Xn)):
+            break
+        Xn = np.linalg.qr(Xn)[0]
+        A = Xn.T @ (K0 @ Xn)
+        B = Xn.T @ (dK @ Xn)
+        try:
+            mu, Y = np.linalg.eig(np.linalg.solve(B, -A))
+        except np.linalg.LinAlgError:
+            break
+        if real:
+            mu = mu.real
+        if np.any(np.abs(lam + mu - lam0) > 1e-6 * abs(lam0)):
+            break
+        X, lams = Xn, lam + mu
+        lam = complex(np.mean(lams))
+        X = X @ Y
+        Y = np.eye(X.shape[1])
+    order = np.argsort(lams.real)
+    X = X[:, order] / np.linalg.norm(X[:, order], axis=0)
+    return lams[order], X
+
+
+def _refine_cluster(system: NodalSystem, lam: np.ndarray, X: np.ndarray):
+    """One Newton step of the nonlinear Rayleigh functional on a cluster of
+    complex eigenvalues (kept where it does not lower the residuals)."""
+    lam2, X2 = _rayleigh(system, complex(np.mean(lam)), X, real=False)
+    r_old = max(_matrix_residual(system, z, x) for z, x in zip(lam, X.T))
+    r_new = max(_matrix_residual(system, z, x) for z, x in zip(lam2, X2.T))
+    return (lam2, X2) if r_new <= r_old else (lam, X)
 
 
 def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:
@@ -896,6 +961,8 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
         X = _polish_vectors(s, lam, X)
         if s.real:
             lam = lam.real.astype(complex)  # conservative model: eigenvalues are real
+        else:
+            lam, X = _refine_cluster(s.system, lam, X)
         for j in range(lam.shape[0]):
             out_l.append(lam[j])
             out_x.append(X[:, j])

@@ -95,6 +95,7 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
         For a repeated frequency, its modes get the derivatives of the
         split eigenvalues in ascending order.
     """
+    import xarray as xr
     from ..analysis import _eigenspaces, _system_for
     params = [str(p) for p in params]
     if not params:
@@ -160,7 +161,6 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     f = omega.real / (2 * math.pi)
     el = np.divide(df * p0[None, :], f[:, None], out=np.zeros_like(df), where=f[:, None] != 0)
     coords = {"mode": modes["mode"].values, "parameter": params}
-    import xarray as xr
     return xr.Dataset(
         {"frequency": ("mode", f, {"units": "Hz", "long_name": "natural frequency"}),
          "dfrequency": (("mode", "parameter"), df,

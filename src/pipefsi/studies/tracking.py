@@ -103,7 +103,7 @@ def track(frequencies: list[np.ndarray], vectors: list[np.ndarray], *,
     numpy.ndarray of int, shape (n_steps, max n_k)
         Track number of each mode at each step (-1 for padding).
     """
-    from scipy.optimize import linear_sum_assignment  # here for start-up time
+    from scipy.optimize import linear_sum_assignment  # start-up time
     n_steps = len(frequencies)
     width = max((len(f) for f in frequencies), default=0)
     ids = -np.ones((n_steps, width), dtype=int)

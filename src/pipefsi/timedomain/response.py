@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from ..analysis import _EXCITE_UNITS, excitation_and_responses
 from ..errors import ModelError
@@ -29,6 +29,9 @@ from ..solve.frf import solve_states
 from ..solve.system import GlobalSystem
 from .nilt import NiltParameters, choose_parameters, invert
 from .signals import Signal, parse_signal
+
+if TYPE_CHECKING:   # xarray is imported where the result is built (start-up time)
+    import xarray as xr
 
 __all__ = ["contour_response", "hysteretic_damping", "transient"]
 
@@ -171,6 +174,7 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
         ``hysteretic_damping`` (1 if constant loss factors make the result
         slightly non-causal, see :func:`hysteretic_damping`).
     """
+    import xarray as xr
     responses, units, dof = excitation_and_responses(excite, respond, "transient")
     sig = _signal(signal, float(amplitude))
     t_max = float(t_max)
