@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .elements.straight import field_matrix
-from .solve.system import GlobalSystem
+from .solve.nodal import NodalSystem, states_between
+from .state import END_DISPLACEMENTS
 
 __all__ = ["ENERGY_KINDS", "kinetic_energies", "interpolate", "MODE_KIND_NAMES"]
 
@@ -21,12 +22,14 @@ MODE_KIND_NAMES = {"axial_wall": "axial", "axial_liquid": "liquid", "bending": "
 _GX, _GW = np.polynomial.legendre.leggauss(4)
 
 
-def interpolate(system: GlobalSystem, states: np.ndarray, omega: np.ndarray, element: str,
+def interpolate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, element: str,
                 s: np.ndarray) -> np.ndarray:
     """Global states at distances ``s`` along ``element`` from its stations.
 
-    Each point is reached from the station just before it with the local
-    field matrix of the short remaining distance (stable at any frequency).
+    Each point is found from the displacements of the two stations around
+    it, by the boundary-value problem of that piece
+    (:func:`~pipefsi.solve.nodal.states_between`): stable at any frequency
+    and any piece length.
 
     Parameters
     ----------
@@ -47,16 +50,19 @@ def interpolate(system: GlobalSystem, states: np.ndarray, omega: np.ndarray, ele
         return out
     h = mesh.piece_length
     piece = np.clip((s // h).astype(int), 0, mesh.pieces - 1)
-    t = s - piece * h
     Q = mesh.Q
-    for j in range(s.shape[0]):
-        Sl = states[:, mesh.first_station + piece[j], :] @ Q  # = Q.T @ S per row
-        T = field_matrix(mesh.props, omega, float(t[j]))
-        out[:, j, :] = np.einsum("nij,nj->ni", T, Sl) @ Q.T
+    qd = list(END_DISPLACEMENTS)
+    for i in np.unique(piece):
+        sel = np.flatnonzero(piece == i)
+        q0 = (states[:, mesh.first_station + i, :] @ Q)[:, qd]   # local: Q^T S per row
+        q1 = (states[:, mesh.first_station + i + 1, :] @ Q)[:, qd]
+        Sl = states_between(system, element, np.asarray(omega, dtype=complex), q0, q1, h,
+                            np.clip(s[sel] - i * h, 0.0, h))
+        out[:, sel, :] = Sl @ Q.T
     return out
 
 
-def kinetic_energies(system: GlobalSystem, states: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Time-averaged kinetic energy of each mode by category.
 
     Returns ``(n, len(ENERGY_KINDS))`` values of ``(1/4) omega^2 int rho |u|^2``

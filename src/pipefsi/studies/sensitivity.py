@@ -60,12 +60,11 @@ def _eye(n):
 
 
 def _system_like(model, base, path, value):
-    """A global system of the variant with the same stations as ``base``."""
-    from ..solve.system import GlobalSystem
+    """The node system of the variant, with the same unknowns as ``base``."""
+    from ..solve.nodal import NodalSystem
     m = model.replace(path, value)
-    sysm = GlobalSystem(m, base.omega_max)
-    if sysm.size != base.size or any(sysm.meshes[k].pieces != v.pieces
-                                     for k, v in base.meshes.items()):
+    sysm = NodalSystem(m, base.omega_max, interior=base.interior)
+    if sysm.unknown_names != base.unknown_names:
         return None
     return sysm
 
@@ -138,8 +137,7 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
         k = X.shape[1]
         Y = _left_basis(system.matrix(lam), k, rng)
         r = 1e-4 * max(abs(lam), 1.0)
-        data = system.values(lam + r * circle)
-        Gw = sum(system.matrix(None, data[i]) * np.conj(circle[i]) for i in range(4)) / (4 * r)
+        Gw = sum(system.matrix(lam + r * c) * np.conj(c) for c in circle) / (4 * r)
         A = Y.conj().T @ (Gw @ X)                               # k x k
         for j, stencil in enumerate(stencils):
             Gp = sum(wgt * sy.matrix(lam) for wgt, sy in stencil)

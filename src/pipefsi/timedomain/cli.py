@@ -101,7 +101,7 @@ def run(args) -> int:
     """Run ``pipefsi transient``; returns the exit status."""
     from ..cli import _check_outputs, _progress
     from ..io.modelfile import load
-    from ..solve.system import parse_location
+    from ..solve.nodal import parse_location
     from .nilt import choose_parameters
     from .response import transient
     from .signals import parse_signal, parse_time

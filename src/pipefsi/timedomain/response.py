@@ -26,7 +26,7 @@ from ..errors import ModelError
 from ..model import Model
 from ..quantities import evaluate
 from ..solve.frf import solve_states
-from ..solve.system import GlobalSystem
+from ..solve.nodal import NodalSystem
 from .nilt import NiltParameters, choose_parameters, invert
 from .signals import Signal, parse_signal
 
@@ -106,15 +106,15 @@ def contour_response(model: Model, omega: np.ndarray, excite: str, respond: Sequ
         if i1 <= i0:
             continue
         w = omega[i0:i1]
-        system = GlobalSystem(model, float(np.abs(w).max()))
+        system = NodalSystem(model, float(np.abs(w).max()), stations="ends")
         base = done
 
         def prog(k, total, base=base):
             if progress is not None:
                 progress(base + k, n)
-        x = solve_states(system, w, lambda ww, system=system: system.rhs(ww, excite)[:, :, None],
-                         progress=prog if progress is not None else None)[:, :, 0]
-        states = system.station_states(x)
+        x = solve_states(system, w, lambda ww, system=system: system.rhs(ww, excite),
+                         progress=prog if progress is not None else None)
+        states = system.station_states(x, w, excite)
         for r in respond:
             out[r][i0:i1] = evaluate(system, states, w, r, excitation=excite)
         done += i1 - i0
@@ -185,7 +185,7 @@ def transient(model: Model, excite: str, signal: str | Signal | tuple, respond: 
     omega = -1j * s                                  # omega_r - j sigma
     # validate the excitation (node, DOF, boundary) and the response
     # locations (names, distances) before the long loop
-    probe = GlobalSystem(model, float(abs(omega[0])))
+    probe = NodalSystem(model, float(abs(omega[0])), stations="ends")
     probe.rhs(omega[:1], excite)
     zero = np.zeros((1, probe.n_stations, 14), dtype=complex)
     for r in responses:
