@@ -50,8 +50,8 @@ import numpy as np
 
 from ..state import END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE
 
-__all__ = ["END_ORDER", "to_end_order", "stiffness_from_transfer", "join",
-           "segment_stiffness", "MAX_PIECE_KL"]
+__all__ = ["END_ORDER", "to_end_order", "stiffness_from_transfer", "join", "negative_count",
+           "segment_stiffness", "block_segment_stiffness", "doublings", "MAX_PIECE_KL"]
 
 #: State indices in end order ``(q, g)``, and their signs.
 END_ORDER = np.array(END_DISPLACEMENTS + END_FORCES)
@@ -208,6 +208,160 @@ def segment_stiffness(field_matrices: Callable[[np.ndarray, np.ndarray], np.ndar
         ld[:, sel] += res[1] * mult
         if count:
             J0[:, sel] += res[2] * mult
+    if count:
+        return K, ld, J0
+    return K, ld
+
+
+# ------------------------------------------------------------------------
+# Decoupled blocks: the same algebra on 2x2 (and 1x1) end blocks, in closed
+# form and elementwise over frequencies and lengths (no LAPACK calls).
+
+def _inv2(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse and determinant of ``(..., 2, 2)`` matrices."""
+    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    inv = np.empty_like(a)
+    with np.errstate(all="ignore"):
+        r = 1.0 / det
+        inv[..., 0, 0] = a[..., 1, 1] * r
+        inv[..., 1, 1] = a[..., 0, 0] * r
+        inv[..., 0, 1] = -a[..., 0, 1] * r
+        inv[..., 1, 0] = -a[..., 1, 0] * r
+    return inv, det
+
+
+def _mm2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for ``(..., 2, 2)`` matrices, elementwise (numpy's matmul is slow on 2x2)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=complex)
+    a00, a01, a10, a11 = a[..., 0, 0], a[..., 0, 1], a[..., 1, 0], a[..., 1, 1]
+    b00, b01, b10, b11 = b[..., 0, 0], b[..., 0, 1], b[..., 1, 0], b[..., 1, 1]
+    out[..., 0, 0] = a00 * b00 + a01 * b10
+    out[..., 0, 1] = a00 * b01 + a01 * b11
+    out[..., 1, 0] = a10 * b00 + a11 * b10
+    out[..., 1, 1] = a10 * b01 + a11 * b11
+    return out
+
+
+def _neg2(a: np.ndarray) -> np.ndarray:
+    """Negative eigenvalues of real symmetric ``(..., 2, 2)`` matrices (signs of det and trace)."""
+    ar = a.real
+    det = ar[..., 0, 0] * ar[..., 1, 1] - ar[..., 0, 1] * ar[..., 1, 0]
+    tr_neg = (ar[..., 0, 0] < 0) | ((ar[..., 0, 0] == 0) & (ar[..., 1, 1] < 0))
+    return np.where(det < 0, 1, np.where(tr_neg, 2, 0))
+
+
+def _sym(a: np.ndarray) -> np.ndarray:
+    return 0.5 * (a + np.swapaxes(a, -1, -2))
+
+
+def _base2(T: np.ndarray):
+    """End stiffness blocks of a piece from a block field matrix ``(..., 2d, 2d)``."""
+    d = T.shape[-1] // 2
+    T11, T12, T21, T22 = T[..., :d, :d], T[..., :d, d:], T[..., d:, :d], T[..., d:, d:]
+    if d == 2:
+        iT, det = _inv2(T12)
+        K11, K22 = _sym(_mm2(iT, T11)), _sym(_mm2(T22, iT))
+    else:
+        det = T12[..., 0, 0]
+        with np.errstate(all="ignore"):
+            iT = 1.0 / T12
+        K11, K22 = iT * T11, T22 * iT
+    return (K11, -iT, -np.swapaxes(iT, -1, -2), K22), np.log(det.astype(complex))
+
+
+def _join2(A, B, count: bool):
+    """Join two segments' end blocks ``(K11, K12, K21, K22)``; returns blocks, log det pivot, negatives."""
+    a11, a12, a21, a22 = A
+    b11, b12, b21, b22 = B
+    pv = a22 + b11
+    if pv.shape[-1] == 2:
+        ip, det = _inv2(pv)
+        neg = _neg2(pv) if count else None
+        mm = _mm2
+    else:
+        det = pv[..., 0, 0]
+        with np.errstate(all="ignore"):
+            ip = 1.0 / pv
+        neg = (det.real < 0).astype(int) if count else None
+        mm = np.multiply
+    XA, XB = mm(ip, a21), mm(ip, b12)
+    return ((a11 - mm(a12, XA), -mm(a12, XB), -mm(b21, XA), b22 - mm(b21, XB)),
+            np.log(det.astype(complex)), neg)
+
+
+def block_nonzeros(end_blocks: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Positions ``(rows, cols)`` in the 14x14 end stiffness that the blocks fill,
+    in the order of :func:`block_segment_stiffness` with ``dense=False``."""
+    rows, cols = [], []
+    for name, (e, _) in end_blocks.items():
+        idx = np.concatenate([np.array(e), np.array(e) + N_END])
+        rows.append(np.repeat(idx, idx.size))
+        cols.append(np.tile(idx, idx.size))
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def block_segment_stiffness(field_blocks: Callable[[np.ndarray, np.ndarray], dict],
+                            end_blocks: dict, omega: np.ndarray, lengths: np.ndarray,
+                            kmax: float, *, count: bool = False, dense: bool = True):
+    """:func:`segment_stiffness` for an element whose field equations decouple into blocks.
+
+    Parameters
+    ----------
+    field_blocks : callable
+        ``field_blocks(omega (n,), h (k,)) -> {block: (n, k, 2d, 2d)}`` block
+        field matrices in their ``(q, g)`` order.
+    end_blocks : dict
+        block -> (positions of its ``d`` end displacements among the 7, signs).
+    omega, lengths, kmax, count
+        As :func:`segment_stiffness`.
+    dense : bool, optional
+        Return ``K`` as ``(n, k, 14, 14)``; otherwise only its nonzeros,
+        ``(n, k, nnz)`` at the positions of :func:`block_nonzeros`.
+
+    Returns
+    -------
+    As :func:`segment_stiffness`.
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    L = np.atleast_1d(np.asarray(lengths, dtype=float))
+    n, k = omega.shape[0], L.shape[0]
+    ms = np.array([doublings(kmax, float(x)) for x in L], dtype=int)
+    Tb = field_blocks(omega, L / 2.0 ** ms)
+    K = np.zeros((n, k, N_STATE, N_STATE), dtype=complex) if dense else []
+    ld = np.zeros((n, k), dtype=complex)
+    J0 = np.zeros((n, k), dtype=np.int64) if count else None
+    mmax = int(ms.max(initial=0))
+    for name, T in Tb.items():
+        blk, lb = _base2(T)
+        ldb = lb * 2.0 ** ms
+        for j in range(mmax):
+            sel = np.flatnonzero(ms > j)
+            part = tuple(b[:, sel] for b in blk) if sel.size < k else blk
+            new, lp, neg = _join2(part, part, count)
+            if sel.size < k:
+                for b, nb in zip(blk, new):
+                    b[:, sel] = nb
+            else:
+                blk = new
+            mult = 2 ** (ms[sel] - 1 - j)
+            ldb[:, sel] += lp * mult
+            if count:
+                J0[:, sel] += neg * mult
+        ld += ldb
+        e = np.array(end_blocks[name][0])
+        K11, K12, K21, K22 = blk
+        if dense:
+            f = e + N_END
+            K[:, :, e[:, None], e[None, :]] = K11
+            K[:, :, e[:, None], f[None, :]] = K12
+            K[:, :, f[:, None], e[None, :]] = K21
+            K[:, :, f[:, None], f[None, :]] = K22
+        else:
+            full = np.concatenate([np.concatenate([K11, K12], axis=-1),
+                                   np.concatenate([K21, K22], axis=-1)], axis=-2)
+            K.append(full.reshape(n, k, -1))
+    if not dense:
+        K = np.concatenate(K, axis=-1)
     if count:
         return K, ld, J0
     return K, ld

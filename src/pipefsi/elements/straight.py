@@ -32,7 +32,7 @@ from ..state import N_STATE
 from .funcs import c0, c0_dd, c1, c1_dd, even_expm, quadratic_roots
 
 __all__ = ["LineProperties", "line_properties", "system_matrix", "field_matrix",
-           "field_matrices", "max_wavenumber", "BLOCKS"]
+           "field_matrices", "field_blocks", "max_wavenumber", "BLOCKS", "END_BLOCKS"]
 
 #: Index sets of the decoupled blocks in the local state.
 BLOCKS = {
@@ -258,6 +258,50 @@ def field_matrices(p: LineProperties, omega: np.ndarray, lengths: np.ndarray, *,
     if reverse:
         return T, Tr.reshape(n, m, N_STATE, N_STATE)
     return T
+
+
+#: Per decoupled block: its end displacements (positions in
+#: :data:`pipefsi.state.END_DISPLACEMENTS`), and the sign that turns its state
+#: order into ``(q, g)`` (``g`` holds ``-P``).
+END_BLOCKS = {
+    "lateral_x": ((0, 4), np.array([1.0, 1.0, 1.0, 1.0])),    # (ux, ry | Fx, My)
+    "lateral_y": ((1, 3), np.array([1.0, 1.0, 1.0, 1.0])),    # (uy, rx | Fy, Mx)
+    "axial": ((2, 6), np.array([1.0, 1.0, 1.0, -1.0])),       # (uz, zeta | Fz, -P)
+    "torsion": ((5,), np.array([1.0, 1.0])),                  # (rz | Mz)
+}
+
+
+def field_blocks(p: LineProperties, omega: np.ndarray, lengths: np.ndarray) -> dict[str, np.ndarray]:
+    """Field matrices ``T(l)`` of each decoupled block, in its ``(q, g)`` order.
+
+    The same closed form as :func:`field_matrices`, block by block (the
+    end-stiffness computation works on these small blocks).
+
+    Returns
+    -------
+    dict
+        block name -> ``(n, m, k, k)`` complex (``k = 4``, torsion 2), rows and
+        columns ordered and signed as :data:`END_BLOCKS`.
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    L = np.atleast_1d(np.asarray(lengths, dtype=float))
+    n, m = omega.shape[0], L.shape[0]
+    LL = np.broadcast_to(L[None, :], (n, m))
+    out = {}
+    for name, (Ab, s1, s2) in _blocks(p, omega).items():
+        k = Ab.shape[-1]
+        sg = END_BLOCKS[name][1]
+        Ab = Ab * (sg[:, None] * sg[None, :])
+        A2 = Ab @ Ab
+        powers = np.stack([np.broadcast_to(np.eye(k), Ab.shape), Ab, A2, A2 @ Ab], axis=1)
+        powers = powers.reshape(n, 4, k * k)
+        S1 = np.broadcast_to(s1[:, None], (n, m))
+        S2 = np.broadcast_to(s2[:, None], (n, m))
+        d0 = c0_dd(S1, S2, LL)
+        d1 = c1_dd(S1, S2, LL)
+        coef = np.stack([c0(S1, LL) - S1 * d0, c1(S1, LL) - S1 * d1, d0, d1], axis=-1)
+        out[name] = (coef @ powers).reshape(n, m, k, k)
+    return out
 
 
 def max_wavenumber(p: LineProperties, omega: np.ndarray) -> np.ndarray:

@@ -75,6 +75,7 @@ _EDGE_CLEARANCE = 0.15                # outward moves of the band ends (x width)
 _RANK_GAP = 1e-2                      # singular-value ratio that calls for a strict recount
 _CLUSTER_TOL = 1e-3                   # approximations this close (x cell width) refine together
 _MAX_ROUNDS = 8                       # re-layouts of cells whose refinement failed
+_REFINE_ABOVE = 1e-15                 # residual above which a damped eigenpair is refined
 
 
 def _wrap(x: float) -> float:
@@ -644,6 +645,8 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
         lam0 = 0.5 * (a + b)
         X = _null_space(system, lam0, k, rng)
         lams, X = _rayleigh(system, lam0, X)
+        if k > 1 and np.ptp(lams) <= 1e-10 * abs(lam0):
+            X = _canonical_basis(X, seed)
         for j in range(k):
             out_l.append(complex(lams[j].real))
             out_x.append(X[:, j])
@@ -698,9 +701,8 @@ def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = Tru
     lams = np.full(X.shape[1], lam0)
     Y = np.eye(X.shape[1])
     for _ in range(2):
-        h = 1e-6 * abs(lam)
         K0 = system.matrix(complex(lam))
-        dK = (system.matrix(complex(lam + h)) - system.matrix(complex(lam - h))) / (2 * h)
+        dK = system.derivative(complex(lam))
         try:
             Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
         except RuntimeError:
@@ -728,12 +730,27 @@ def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = Tru
 
 
 def _refine_cluster(system: NodalSystem, lam: np.ndarray, X: np.ndarray):
-    """One Newton step of the nonlinear Rayleigh functional on a cluster of
-    complex eigenvalues (kept where it does not lower the residuals)."""
-    lam2, X2 = _rayleigh(system, complex(np.mean(lam)), X, real=False)
+    """Newton steps of the nonlinear Rayleigh functional on a cluster of complex
+    eigenvalues whose residual is above rounding (a contour-integral
+    eigenvalue can be left ~1e-11 off where a neighbour is close); kept
+    where they lower the residuals.  A pair already at rounding is not
+    touched: with a large stiffness contrast the functional itself carries
+    rounding of order ``eps * contrast``."""
     r_old = max(_matrix_residual(system, z, x) for z, x in zip(lam, X.T))
+    if r_old <= _REFINE_ABOVE:
+        return lam, X
+    lam2, X2 = _rayleigh(system, complex(np.mean(lam)), X, real=False)
     r_new = max(_matrix_residual(system, z, x) for z, x in zip(lam2, X2.T))
     return (lam2, X2) if r_new <= r_old else (lam, X)
+
+
+def _canonical_basis(X: np.ndarray, seed: int) -> np.ndarray:
+    """A basis of a repeated eigenvalue's eigenspace that depends only on the
+    space: the projection of fixed (seeded) probe vectors, orthonormalised.
+    Models that differ a little (a sweep) get nearby bases, so that modes of
+    a multiplet keep their identity from one to the next."""
+    V = np.random.default_rng(seed + 12345).standard_normal((X.shape[0], X.shape[1]))
+    return np.linalg.qr(X @ (X.conj().T @ V))[0]
 
 
 def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:

@@ -50,8 +50,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..elements.point import Orifice
-from ..elements.stiffness import MAX_PIECE_KL, negative_count, segment_stiffness
-from ..elements.straight import LineProperties, field_matrices, line_properties, max_wavenumber
+from ..elements.stiffness import (MAX_PIECE_KL, block_nonzeros, block_segment_stiffness,
+                                  negative_count)
+from ..elements.straight import (END_BLOCKS, LineProperties, field_blocks, line_properties,
+                                 max_wavenumber)
 from ..errors import ModelError
 from ..model import Model, Pipe
 from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
@@ -65,6 +67,9 @@ __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "par
 INTERIOR_POINT = (3.0 - math.sqrt(5.0)) / 2.0
 
 _FORCE_DOFS = ("fx", "fy", "fz", "mx", "my", "mz")
+#: positions of the local nonzeros of a straight segment's end stiffness
+_NZ_ROWS, _NZ_COLS = block_nonzeros(END_BLOCKS)
+_NNZ = _NZ_ROWS.size
 
 
 def parse_location(text: str) -> tuple[str, float | None, str]:
@@ -436,7 +441,7 @@ class NodalSystem:
 
     # ------------------------------------------------------- evaluation
     def segment_stiffness(self, group: int, omega: np.ndarray, lengths: np.ndarray, *,
-                          count: bool = False):
+                          count: bool = False, dense: bool = True):
         """Local end stiffness and ``log D`` of segments of one section group.
 
         Returns ``(K (n, k, 14, 14), logdet (n, k))`` (physical units, local
@@ -447,45 +452,41 @@ class NodalSystem:
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         if omega.size == 0:
             k = np.atleast_1d(lengths).shape[0]
-            empty = (np.zeros((0, k, N_STATE, N_STATE), complex), np.zeros((0, k), complex))
+            shape = (0, k, N_STATE, N_STATE) if dense else (0, k, _NNZ)
+            empty = (np.zeros(shape, complex), np.zeros((0, k), complex))
             return empty + ((np.zeros((0, k), np.int64),) if count else ())
         wmax = float(np.max(np.abs(omega)))
         if wmax > self.omega_max * (1 + 1e-9):
             kmax = max(kmax, float(max_wavenumber(p, np.array([wmax], dtype=complex))[0]))
-        return segment_stiffness(lambda w, h: field_matrices(p, w, h), omega, lengths, kmax,
-                                 count=count)
+        return block_segment_stiffness(lambda w, h: field_blocks(p, w, h), END_BLOCKS, omega,
+                                       lengths, kmax, count=count, dense=dense)
 
     def element_stiffness(self, element: str, omega: np.ndarray, lengths: np.ndarray):
         """Local end stiffness of pieces of ``element`` of the given lengths."""
         key = id(self.model.element(element).section)
         return self.segment_stiffness(self._group_keys.index(key), omega, lengths)
 
-    def _segment_matrices(self, omega: np.ndarray, count: bool = False):
-        """Scaled global end stiffness per segment ``(n, n_seg, 14, 14)``, ``sum log D``
-        and (with ``count``) the sum of the segments' clamped-end counts."""
+    def _segment_values(self, omega: np.ndarray, count: bool = False):
+        """Local nonzeros of every segment's end stiffness ``(n, n_seg * nnz)``,
+        ``sum log D`` and (with ``count``) the sum of the clamped-end counts."""
         n = omega.shape[0]
-        Ks = np.empty((n, len(self._segments), 14, 14), dtype=complex)
+        vals = np.empty((n, len(self._segments), _NNZ), dtype=complex)
         ld = np.zeros(n, dtype=complex)
         J0 = np.zeros(n, dtype=np.int64)
         for gi, Ls in enumerate(self._lengths):
             idx = self._group_segments[gi]
-            res = self.segment_stiffness(gi, omega, Ls, count=count)
-            K, lds = res[0], res[1]
+            res = self.segment_stiffness(gi, omega, Ls, count=count, dense=False)
             li = self._seg_len_idx[idx]
-            ld += lds[:, li].sum(axis=1)
+            ld += res[1][:, li].sum(axis=1)
             if count:
                 J0 += res[2][:, li].sum(axis=1)
-            Ks[:, idx] = K[:, li]
-        if not self._aligned:
-            Q = self._seg_rot
-            Ks = Q @ Ks @ self._seg_rotT
-        Ks *= self._seg_scale
-        if count:
-            return Ks, ld, J0
-        return Ks, ld
+            vals[:, idx] = res[0][:, li]
+        return vals.reshape(n, -1), ld, J0
 
     def _build_scatter(self) -> None:
-        """Where every segment and point entry goes in the flat block storage."""
+        """One sparse map from the segments' local nonzeros and the point
+        entries to the flat block storage: rotation to the global frame,
+        scaling and scattering in one product."""
         bs = [u.size for u in self.block_unknowns]
         self._pair_list = sorted(self._pairs)
         self._pair_off = {}
@@ -494,34 +495,40 @@ class NodalSystem:
             self._pair_off[(i, j)] = off
             off += bs[i] * bs[j]
         self._flat_size = off
-        n_seg = len(self._segments)
-        tgt, src = [], []
-        for k, sg in enumerate(self._segments):
-            live = np.flatnonzero(sg.dofs >= 0)
-            g = sg.dofs[live]
-            bi = self.block_of[g]
-            pi = self._pos_in_block[g]
-            for a, (ba, pa) in enumerate(zip(bi, pi)):
-                for b, (bb, pb) in enumerate(zip(bi, pi)):
-                    tgt.append(self._pair_off[(int(ba), int(bb))] + pa * bs[bb] + pb)
-                    src.append(k * 196 + live[a] * 14 + live[b])
-        for t, (r, c) in enumerate(zip(self._pt_rows, self._pt_cols)):
+        us = self.unknown_scale
+        tgt, src, val = [], [], []
+
+        def target(r: int, c: int) -> int:
             br, bc = int(self.block_of[r]), int(self.block_of[c])
-            tgt.append(self._pair_off[(br, bc)] + self._pos_in_block[r] * bs[bc]
-                       + self._pos_in_block[c])
-            src.append(n_seg * 196 + t)
-        n_src = n_seg * 196 + self._pt_rows.size
-        self._scatter = sp.csr_matrix((np.ones(len(tgt)), (np.array(tgt, dtype=np.int64),
-                                                           np.array(src, dtype=np.int64))),
+            return self._pair_off[(br, bc)] + self._pos_in_block[r] * bs[bc] + self._pos_in_block[c]
+        for k, sg in enumerate(self._segments):
+            Q = self._rot[sg.rot]                       # (14, 14) local -> global
+            # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the nonzeros (i, j)
+            for t, (i, j) in enumerate(zip(_NZ_ROWS, _NZ_COLS)):
+                a_idx = np.flatnonzero(Q[:, i])
+                b_idx = np.flatnonzero(Q[:, j])
+                for a in a_idx:
+                    ga = sg.dofs[a]
+                    if ga < 0:
+                        continue
+                    for b in b_idx:
+                        gb = sg.dofs[b]
+                        if gb < 0:
+                            continue
+                        tgt.append(target(ga, gb))
+                        src.append(k * _NNZ + t)
+                        val.append(Q[a, i] * Q[b, j] * us[ga] * us[gb] / self.force_scale)
+        n_seg = len(self._segments)
+        for t, (r, c) in enumerate(zip(self._pt_rows, self._pt_cols)):
+            tgt.append(target(r, c))
+            src.append(n_seg * _NNZ + t)
+            val.append(1.0)
+        n_src = n_seg * _NNZ + self._pt_rows.size
+        self._scatter = sp.csr_matrix((np.array(val), (np.array(tgt, dtype=np.int64),
+                                                       np.array(src, dtype=np.int64))),
                                       shape=(self._flat_size, n_src))
         self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
                                 for gi in range(len(self._lengths))]
-        rot = np.array([sg.rot for sg in self._segments], dtype=int)
-        self._seg_rot = self._rot[rot] if rot.size else np.zeros((0, 14, 14))
-        self._seg_rotT = np.ascontiguousarray(np.swapaxes(self._seg_rot, 1, 2))
-        self._aligned = bool(np.all([np.array_equal(Q, np.eye(14)) for Q in self._rot]))
-        d = np.concatenate([self.q_scale, self.q_scale])
-        self._seg_scale = (d[:, None] * d[None, :]) / self.force_scale
 
     def blocks(self, omega: np.ndarray, count: bool = False):
         """Block entries of the scaled ``K`` at each frequency.
@@ -538,33 +545,55 @@ class NodalSystem:
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         n = omega.shape[0]
-        res = self._segment_matrices(omega, count=count)
-        Ks, ld = res[0], res[1]
-        vals = Ks.reshape(n, -1)
+        vals, ld, J0 = self._segment_values(omega, count=count)
         if self._pt_rows.size:
             c = self._pt_coef
             w = omega[:, None]
             vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
-        flat = np.ascontiguousarray((self._scatter @ vals.T).T)
+        flat = (self._scatter @ vals.T).T
         bs = [u.size for u in self.block_unknowns]
         A = {}
         for (i, j), off in self._pair_off.items():
             A[(i, j)] = flat[:, off:off + bs[i] * bs[j]].reshape(n, bs[i], bs[j])
         if count:
-            return A, ld, res[2]
+            return A, ld, J0
         return A, ld
+
+    def matrices(self, omega: np.ndarray) -> list[sp.csc_matrix]:
+        """Scaled ``K`` as sparse matrices at several frequencies (one evaluation)."""
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        A, _ = self.blocks(omega)
+        if not hasattr(self, "_csc_index"):
+            rows, cols = [], []
+            for (i, j) in A:
+                ri, cj = self.block_unknowns[i], self.block_unknowns[j]
+                rows.append(np.repeat(ri, cj.size))
+                cols.append(np.tile(cj, ri.size))
+            self._csc_index = (np.concatenate(rows), np.concatenate(cols)) if rows else \
+                (np.zeros(0, int), np.zeros(0, int))
+        r, c = self._csc_index
+        out = []
+        for k in range(omega.shape[0]):
+            vals = np.concatenate([B[k].ravel() for B in A.values()]) if A else np.zeros(0)
+            out.append(sp.csc_matrix((vals, (r, c)), shape=(self.size, self.size)))
+        return out
 
     def matrix(self, omega: complex) -> sp.csc_matrix:
         """Scaled ``K(omega)`` as a sparse matrix (one frequency)."""
-        A, _ = self.blocks(np.array([omega]))
-        rows, cols, vals = [], [], []
-        for (i, j), B in A.items():
-            ri, cj = self.block_unknowns[i], self.block_unknowns[j]
-            rows.append(np.repeat(ri, cj.size))
-            cols.append(np.tile(cj, ri.size))
-            vals.append(B[0].ravel())
-        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(self.size, self.size))
+        return self.matrices(np.array([omega]))[0]
+
+    def derivative(self, omega: complex, radius: float | None = None) -> sp.csc_matrix:
+        """``dK/domega`` at one frequency by the Cauchy integral on a small circle.
+
+        Four points at ``radius`` (default ``1e-3 |omega|``): the trapezoid
+        rule is exact to ``(radius / R)^4``, ``R`` the distance to the
+        nearest pole of ``K``, and rounding enters as ``eps |K| / radius``
+        (a central difference with a tiny step would amplify it).
+        """
+        r = 1e-3 * abs(omega) if radius is None else radius
+        e = np.exp(0.5j * np.pi * np.arange(4))
+        Ms = self.matrices(omega + r * e)
+        return sum(M * np.conj(ek) for M, ek in zip(Ms, e)) / (4 * r)
 
     def factorise(self, omega: np.ndarray, *, inertia: bool = False) -> "Factorisation":
         """Factorise the scaled ``K`` at every frequency (block elimination).
