@@ -67,8 +67,12 @@ def _normalise(system: NodalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[n
     tot = ke.sum(axis=1)
     states = states / np.sqrt(np.where(tot > 0, 4 * tot, 1.0))[:, None, None]
     # phase: the largest entry of the scaled (dimensionless) station states real and positive
-    xs = (states / system.scale).reshape(states.shape[0], -1)
-    j = np.argmax(np.abs(xs), axis=1)
+    xs = (states / system.scale).reshape(states.shape[0], system.n_stations * 14)
+    # the first entry within 1e-9 of the largest (ties of symmetric modes are
+    # broken by position, not by rounding)
+    mag = np.abs(xs)
+    j = np.argmax(mag >= (1 - 1e-9) * mag.max(axis=1, keepdims=True), axis=1) if xs.size \
+        else np.zeros(0, dtype=int)
     ph = xs[np.arange(xs.shape[0]), j]
     ph = np.where(np.abs(ph) > 0, ph / np.abs(ph), 1.0)
     return states / ph[:, None, None], ke

@@ -293,10 +293,11 @@ def block_nonzeros(end_blocks: dict) -> tuple[np.ndarray, np.ndarray]:
     """Positions ``(rows, cols)`` in the 14x14 end stiffness that the blocks fill,
     in the order of :func:`block_segment_stiffness` with ``dense=False``."""
     rows, cols = [], []
-    for name, (e, _) in end_blocks.items():
-        idx = np.concatenate([np.array(e), np.array(e) + N_END])
-        rows.append(np.repeat(idx, idx.size))
-        cols.append(np.tile(idx, idx.size))
+    for d in sorted(end_blocks, reverse=True):
+        for e in end_blocks[d]:
+            idx = np.concatenate([np.array(e), np.array(e) + N_END])
+            rows.append(np.repeat(idx, idx.size))
+            cols.append(np.tile(idx, idx.size))
     return np.concatenate(rows), np.concatenate(cols)
 
 
@@ -308,10 +309,11 @@ def block_segment_stiffness(field_blocks: Callable[[np.ndarray, np.ndarray], dic
     Parameters
     ----------
     field_blocks : callable
-        ``field_blocks(omega (n,), h (k,)) -> {block: (n, k, 2d, 2d)}`` block
-        field matrices in their ``(q, g)`` order.
+        ``field_blocks(omega (n,), h (k,)) -> {d: (n, k, b, 2d, 2d)}``: the
+        field matrices of the ``b`` blocks with ``d`` end displacements, in
+        their ``(q, g)`` order.
     end_blocks : dict
-        block -> (positions of its ``d`` end displacements among the 7, signs).
+        ``d ->`` per block the positions of its end displacements among the 7.
     omega, lengths, kmax, count
         As :func:`segment_stiffness`.
     dense : bool, optional
@@ -331,9 +333,9 @@ def block_segment_stiffness(field_blocks: Callable[[np.ndarray, np.ndarray], dic
     ld = np.zeros((n, k), dtype=complex)
     J0 = np.zeros((n, k), dtype=np.int64) if count else None
     mmax = int(ms.max(initial=0))
-    for name, T in Tb.items():
-        blk, lb = _base2(T)
-        ldb = lb * 2.0 ** ms
+    for d in sorted(Tb, reverse=True):
+        blk, lb = _base2(Tb[d])                         # (n, k, b, d, d) each
+        ldb = lb * (2.0 ** ms)[:, None]
         for j in range(mmax):
             sel = np.flatnonzero(ms > j)
             part = tuple(b[:, sel] for b in blk) if sel.size < k else blk
@@ -343,19 +345,20 @@ def block_segment_stiffness(field_blocks: Callable[[np.ndarray, np.ndarray], dic
                     b[:, sel] = nb
             else:
                 blk = new
-            mult = 2 ** (ms[sel] - 1 - j)
+            mult = (2 ** (ms[sel] - 1 - j))[:, None]
             ldb[:, sel] += lp * mult
             if count:
-                J0[:, sel] += neg * mult
-        ld += ldb
-        e = np.array(end_blocks[name][0])
+                J0[:, sel] += (neg * mult).sum(axis=-1)
+        ld += ldb.sum(axis=-1)
         K11, K12, K21, K22 = blk
         if dense:
-            f = e + N_END
-            K[:, :, e[:, None], e[None, :]] = K11
-            K[:, :, e[:, None], f[None, :]] = K12
-            K[:, :, f[:, None], e[None, :]] = K21
-            K[:, :, f[:, None], f[None, :]] = K22
+            for bi, e in enumerate(end_blocks[d]):
+                e = np.array(e)
+                f = e + N_END
+                K[:, :, e[:, None], e[None, :]] = K11[:, :, bi]
+                K[:, :, e[:, None], f[None, :]] = K12[:, :, bi]
+                K[:, :, f[:, None], e[None, :]] = K21[:, :, bi]
+                K[:, :, f[:, None], f[None, :]] = K22[:, :, bi]
         else:
             full = np.concatenate([np.concatenate([K11, K12], axis=-1),
                                    np.concatenate([K21, K22], axis=-1)], axis=-2)

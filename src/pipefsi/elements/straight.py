@@ -260,48 +260,56 @@ def field_matrices(p: LineProperties, omega: np.ndarray, lengths: np.ndarray, *,
     return T
 
 
-#: Per decoupled block: its end displacements (positions in
-#: :data:`pipefsi.state.END_DISPLACEMENTS`), and the sign that turns its state
-#: order into ``(q, g)`` (``g`` holds ``-P``).
+#: The decoupled blocks grouped by size: per group the end displacements of
+#: each block (positions in :data:`pipefsi.state.END_DISPLACEMENTS`).  Each
+#: block's state order, signed to ``(q, g)`` (``g`` holds ``-P``), is
+#: (ux, ry | Fx, My), (uy, rx | Fy, Mx), (uz, zeta | Fz, -P) and (rz | Mz).
 END_BLOCKS = {
-    "lateral_x": ((0, 4), np.array([1.0, 1.0, 1.0, 1.0])),    # (ux, ry | Fx, My)
-    "lateral_y": ((1, 3), np.array([1.0, 1.0, 1.0, 1.0])),    # (uy, rx | Fy, Mx)
-    "axial": ((2, 6), np.array([1.0, 1.0, 1.0, -1.0])),       # (uz, zeta | Fz, -P)
-    "torsion": ((5,), np.array([1.0, 1.0])),                  # (rz | Mz)
+    2: ((0, 4), (1, 3), (2, 6)),      # lateral_x, lateral_y, axial
+    1: ((5,),),                       # torsion
 }
+_GROUPS = {2: ("lateral_x", "lateral_y", "axial"), 1: ("torsion",)}
+_SIGNS = {"lateral_x": np.ones(4), "lateral_y": np.ones(4),
+          "axial": np.array([1.0, 1.0, 1.0, -1.0]), "torsion": np.ones(2)}
 
 
-def field_blocks(p: LineProperties, omega: np.ndarray, lengths: np.ndarray) -> dict[str, np.ndarray]:
-    """Field matrices ``T(l)`` of each decoupled block, in its ``(q, g)`` order.
+def field_blocks(p: LineProperties, omega: np.ndarray, lengths: np.ndarray) -> dict[int, np.ndarray]:
+    """Field matrices ``T(l)`` of the decoupled blocks, in their ``(q, g)`` order.
 
-    The same closed form as :func:`field_matrices`, block by block (the
-    end-stiffness computation works on these small blocks).
+    The closed form of :func:`field_matrices`, evaluated for all blocks in
+    one pass (the end-stiffness computation works on these small blocks).
 
     Returns
     -------
     dict
-        block name -> ``(n, m, k, k)`` complex (``k = 4``, torsion 2), rows and
-        columns ordered and signed as :data:`END_BLOCKS`.
+        ``d -> (n, m, b, 2d, 2d)`` complex: the ``b`` blocks with ``d`` end
+        displacements, in the order of :data:`END_BLOCKS`.
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     L = np.atleast_1d(np.asarray(lengths, dtype=float))
     n, m = omega.shape[0], L.shape[0]
-    LL = np.broadcast_to(L[None, :], (n, m))
-    out = {}
-    for name, (Ab, s1, s2) in _blocks(p, omega).items():
-        k = Ab.shape[-1]
-        sg = END_BLOCKS[name][1]
-        Ab = Ab * (sg[:, None] * sg[None, :])
-        A2 = Ab @ Ab
-        powers = np.stack([np.broadcast_to(np.eye(k), Ab.shape), Ab, A2, A2 @ Ab], axis=1)
-        powers = powers.reshape(n, 4, k * k)
-        S1 = np.broadcast_to(s1[:, None], (n, m))
-        S2 = np.broadcast_to(s2[:, None], (n, m))
-        d0 = c0_dd(S1, S2, LL)
-        d1 = c1_dd(S1, S2, LL)
-        coef = np.stack([c0(S1, LL) - S1 * d0, c1(S1, LL) - S1 * d1, d0, d1], axis=-1)
-        out[name] = (coef @ powers).reshape(n, m, k, k)
-    return out
+    blocks = _blocks(p, omega)
+    names = _GROUPS[2] + _GROUPS[1]
+    S1 = np.stack([blocks[k][1] for k in names], axis=-1)[:, None, :]     # (n, 1, 4)
+    S2 = np.stack([blocks[k][2] for k in names], axis=-1)[:, None, :]
+    LL = L[None, :, None]
+    S1, S2, LL = np.broadcast_arrays(S1, S2, LL)
+    d0 = c0_dd(S1, S2, LL)
+    d1 = c1_dd(S1, S2, LL)
+    coef = np.stack([c0(S1, LL) - S1 * d0, c1(S1, LL) - S1 * d1, d0, d1], axis=-1)  # (n, m, 4, 4)
+    A = np.stack([blocks[k][0] * (_SIGNS[k][:, None] * _SIGNS[k][None, :]) for k in _GROUPS[2]],
+                 axis=1)                                                   # (n, 3, 4, 4)
+    A2 = A @ A
+    eye = np.broadcast_to(np.eye(4), A.shape)
+    powers = np.stack([eye, A, A2, A2 @ A], axis=2)                       # (n, 3, 4 powers, 4, 4)
+    T2 = np.einsum("nmbp,nbpij->nmbij", coef[:, :, :3, :], powers)
+    At = blocks["torsion"][0][:, None, :, :]                               # (n, 1, 2, 2)
+    # torsion: A^2 = s I, so T = c0(s) I + c1(s) A
+    st = blocks["torsion"][1][:, None]                                     # (n, 1)
+    a0 = coef[:, :, 3, 0] + coef[:, :, 3, 2] * st
+    a1 = coef[:, :, 3, 1] + coef[:, :, 3, 3] * st
+    T1 = a0[..., None, None] * np.eye(2) + a1[..., None, None] * At
+    return {2: T2, 1: T1[:, :, None]}
 
 
 def max_wavenumber(p: LineProperties, omega: np.ndarray) -> np.ndarray:
