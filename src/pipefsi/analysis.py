@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from .errors import ModelError, SolverError
 from .model import Model, Pipe
@@ -20,6 +20,9 @@ from .results import frf_dataset, modes_dataset, shapes_dataset
 from .solve.eigen import eigenvalues_in_band
 from .solve.frf import iter_states
 from .solve.nodal import NodalSystem, parse_location
+
+if TYPE_CHECKING:  # pragma: no cover
+    import xarray as xr
 
 __all__ = ["natural_frequencies", "mode_shapes", "frequency_response", "is_damped"]
 

@@ -168,57 +168,93 @@ class _Sampler:
 
     def edge(self, z0: complex, z1: complex, strict: bool = False) -> _EdgeData:
         """Phase change and Beyn moments along the segment z0 -> z1 (cached)."""
-        key = (z0, z1, strict)
-        if key in self._edges:
-            return self._edges[key]
-        rkey = (z1, z0, strict)
-        if rkey in self._edges:
-            e = self._edges[rkey]
-            return _EdgeData(-e.winding, -e.S0, -e.S1)
-        base = self._edges.get((z0, z1, False))
-        dz = z1 - z0
-        nodes = z0 + _GL_T * dz
-        if base is None:
-            _, X = self.evaluate(nodes)
-            wq = 0.5 * _GL_W * dz
-            S0 = np.einsum("n,nij->ij", wq, X)
-            S1 = np.einsum("n,nij->ij", wq * nodes, X)
-        else:
-            S0, S1 = base.S0, base.S1
+        return self.edges([(z0, z1)], strict)[0]
+
+    def edges(self, segs: list[tuple[complex, complex]], strict: bool = False) -> list[_EdgeData]:
+        """:meth:`edge` for many segments at once (cached).
+
+        The Gauss-Legendre nodes of every new segment are evaluated in one
+        batch, and the bisection of intervals whose phase step is too large
+        proceeds level by level over all segments together (the points
+        sampled, and so the results, are those of one segment at a time).
+        """
+        out: list[_EdgeData | None] = [None] * len(segs)
+        todo = []
+        for i, (z0, z1) in enumerate(segs):
+            if (z0, z1, strict) in self._edges:
+                out[i] = self._edges[(z0, z1, strict)]
+            elif (z1, z0, strict) in self._edges:
+                e = self._edges[(z1, z0, strict)]
+                out[i] = _EdgeData(-e.winding, -e.S0, -e.S1)
+            elif not any(t[1:] == (z0, z1) for t in todo):
+                todo.append((i, z0, z1))
+        if todo:
+            new_gl = [(z0, z1) for _, z0, z1 in todo if (z0, z1, False) not in self._edges]
+            moments = {}
+            if new_gl:
+                nodes = np.concatenate([z0 + _GL_T * (z1 - z0) for z0, z1 in new_gl])
+                ends = [z for seg in new_gl for z in seg if z not in self._phase]
+                _, X = self.evaluate(np.concatenate([nodes, np.array(list(dict.fromkeys(ends)),
+                                                                     dtype=complex)]))
+                ng = _GL_T.size
+                for k, (z0, z1) in enumerate(new_gl):
+                    dz = z1 - z0
+                    Xk = X[k * ng:(k + 1) * ng]
+                    wq = 0.5 * _GL_W * dz
+                    moments[(z0, z1)] = (np.einsum("n,nij->ij", wq, Xk),
+                                         np.einsum("n,nij->ij", wq * nodes[k * ng:(k + 1) * ng], Xk))
+            for _, z0, z1 in todo:
+                if (z0, z1) not in moments:
+                    base = self._edges[(z0, z1, False)]
+                    moments[(z0, z1)] = (base.S0, base.S1)
+            windings = self._windings([(z0, z1) for _, z0, z1 in todo], strict)
+            for (_, z0, z1), w in zip(todo, windings):
+                S0, S1 = moments[(z0, z1)]
+                self._edges[(z0, z1, strict)] = _EdgeData(w, S0, S1)
+            for i, (z0, z1) in enumerate(segs):
+                if out[i] is None:
+                    out[i] = self._edges[(z0, z1, strict)]
+        return out
+
+    def _windings(self, segs: list[tuple[complex, complex]], strict: bool) -> list[float]:
+        """Phase change along each segment, bisecting all segments level by level."""
         ts = [0.0] + list(_GL_T) + [1.0]
-        ph = self.phases([z0 + t * dz for t in ts])
-        total = 0.0
-        level = [(ts[i], ph[i], ts[i + 1], ph[i + 1]) for i in range(len(ts) - 1)]
+        pts = [z0 + t * (z1 - z0) for z0, z1 in segs for t in ts]
+        ph = self.phases(pts)
+        n_t = len(ts)
+        total = [0.0] * len(segs)
+        level = [(k, ts[i], ph[k * n_t + i], ts[i + 1], ph[k * n_t + i + 1])
+                 for k in range(len(segs)) for i in range(n_t - 1)]
         depth = 0
         while level:
             if not strict:
                 keep = []
-                for ta, pa, tb, pb in level:
+                for k, ta, pa, tb, pb in level:
                     d = _wrap(pb - pa)
                     if abs(d) < _PHASE_STEP:
-                        total += d
+                        total[k] += d
                     else:
-                        keep.append((ta, pa, tb, pb))
+                        keep.append((k, ta, pa, tb, pb))
                 level = keep
                 if not level:
                     break
             if depth >= _MAX_DEPTH:
-                ta, _, tb, _ = level[0]
-                raise _NearEigenvalue(z0 + 0.5 * (ta + tb) * dz)
-            mids = [0.5 * (ta + tb) for ta, _, tb, _ in level]
-            pms = self.phases([z0 + tm * dz for tm in mids])   # one batch per level
+                k, ta, _, tb, _ = level[0]
+                z0, z1 = segs[k]
+                raise _NearEigenvalue(z0 + 0.5 * (ta + tb) * (z1 - z0))
+            mids = [0.5 * (ta + tb) for _, ta, _, tb, _ in level]
+            pms = self.phases([segs[k][0] + tm * (segs[k][1] - segs[k][0])
+                               for (k, *_), tm in zip(level, mids)])   # one batch per level
             nxt = []
-            for (ta, pa, tb, pb), tm, pm in zip(level, mids, pms):
+            for (k, ta, pa, tb, pb), tm, pm in zip(level, mids, pms):
                 d1, d2 = _wrap(pm - pa), _wrap(pb - pm)
                 if strict and abs(d1) < _PHASE_STEP and abs(d2) < _PHASE_STEP:
-                    total += d1 + d2
+                    total[k] += d1 + d2
                     continue
-                nxt += [(ta, pa, tm, pm), (tm, pm, tb, pb)]
+                nxt += [(k, ta, pa, tm, pm), (k, tm, pm, tb, pb)]
             level = nxt
             depth += 1
-        e = _EdgeData(total, S0, S1)
-        self._edges[key] = e
-        return e
+        return total
 
 
 @dataclass
@@ -258,14 +294,28 @@ class _Cell:
         return self.x0 <= z.real < self.x1 and self.y0 <= z.imag < self.y1
 
 
+def _prefetch(s: _Sampler, cells: list[_Cell], damped: bool) -> None:
+    """Evaluate the edges of all these cells' stacks in a few large batches (the
+    cell loop then finds them cached); an eigenvalue next to an edge is left
+    for the cell loop to handle."""
+    segs = []
+    for cell in cells:
+        for sub in cell.stack(damped):
+            pts = sub.path(s.real)
+            segs += list(zip(pts[:-1], pts[1:]))
+    try:
+        s.edges(list(dict.fromkeys(segs)))
+    except _NearEigenvalue:
+        pass
+
+
 def _cell_moments(s: _Sampler, cell: _Cell) -> tuple[int, np.ndarray, np.ndarray]:
     """Eigenvalue count and raw Beyn moments int z^p G^-1 V dz / (2 pi j), p = 0, 1."""
     pts = cell.path(s.real)
     wind = 0.0
     S0 = np.zeros(s.V.shape, dtype=complex)
     S1 = np.zeros(s.V.shape, dtype=complex)
-    for a, b in zip(pts[:-1], pts[1:]):
-        e = s.edge(a, b, cell.strict)
+    for e in s.edges(list(zip(pts[:-1], pts[1:])), cell.strict):
         wind += e.winding
         S0 += e.S0
         S1 += e.S1
@@ -809,6 +859,7 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
         return _Cell(float(a), float(b), -0.5 * w, y1)
 
     pending = [make_cell(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    _prefetch(s, pending, damped)
     done: list[tuple[_Cell, int, np.ndarray]] = []
     moves = 0
     rounds = 0
