@@ -17,9 +17,10 @@ from .model import Model, Pipe
 from .modal import ENERGY_KINDS, MODE_KIND_NAMES, interpolate, kinetic_energies
 from .quantities import evaluate, quantity_units
 from .results import frf_dataset, modes_dataset, shapes_dataset
-from .solve.eigen import eigenvalues_in_band
+from .solve.eigen import damped_by_continuation, eigenvalues_in_band
 from .solve.frf import iter_states
 from .solve.nodal import NodalSystem, parse_location
+from .variants import damping_scaled
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray as xr
@@ -122,8 +123,17 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
     damped = is_damped(model)
     wmax = 2 * math.pi * f_max
     system = _system_for(model, wmax, damped, max_damping_ratio)
-    res = eigenvalues_in_band(system, 2 * math.pi * f_min, wmax, damped=damped,
-                              max_damping_ratio=max_damping_ratio, seed=seed)
+    res = None
+    if damped:
+        # follow the conservative model's modes; the cell algorithm if that fails
+        reach = system.omega_max
+        res = damped_by_continuation(
+            lambda t: system if t == 1.0 else NodalSystem(damping_scaled(model, t), reach,
+                                                          interior=True),
+            2 * math.pi * f_min, wmax, max_damping_ratio=max_damping_ratio, seed=seed)
+    if res is None:
+        res = eigenvalues_in_band(system, 2 * math.pi * f_min, wmax, damped=damped,
+                                  max_damping_ratio=max_damping_ratio, seed=seed)
     if res.residual.size and res.residual.max() > 1e-8:
         bad = np.argmax(res.residual)
         raise SolverError(f"eigenpair at {res.omega[bad].real / (2 * math.pi):.6g} Hz has residual "

@@ -16,7 +16,7 @@ import numpy as np
 from .errors import ModelError
 from .materials import Section
 
-__all__ = ["replace_path"]
+__all__ = ["replace_path", "damping_scaled"]
 
 
 def _dc_replace(obj, key: str, value, path: str):
@@ -120,3 +120,40 @@ def replace_path(model, path: str, value):
         return model.with_changes(elements=[new if e.name == el.name else e for e in model.elements])
     raise ModelError(f"parameter '{path}': unknown path; expected fluid.KEY, materials.NAME.KEY, "
                      "sections.NAME.KEY, nodes.NAME.KEY or elements.NAME.KEY")
+
+
+def damping_scaled(model, t: float):
+    """The model with every dissipation scaled by ``t`` (0: conservative, 1: as given).
+
+    Loss factors of the fluid and of every wall material, the fluid's
+    viscosity (wall friction), dampers, accumulator neck resistances and
+    orifice resistances.  The eigensolver follows the natural frequencies
+    of the conservative model (``t = 0``) to the given one by continuation.
+    """
+    from .elements.point import Orifice
+    t = float(t)
+    fl = model.fluid
+    fluid = dataclasses.replace(fl, loss_factor=fl.loss_factor * t, viscosity=fl.viscosity * t)
+    mats: dict[int, object] = {}
+    secs: dict[int, Section] = {}
+    for sec in model.sections:
+        mat = sec.material
+        if id(mat) not in mats:
+            mats[id(mat)] = dataclasses.replace(mat, loss_factor=mat.loss_factor * t)
+        secs[id(sec)] = dataclasses.replace(sec, material=mats[id(mat)])
+    nodes = []
+    for nd in model.nodes:
+        acc = nd.accumulator
+        if acc is not None and acc.neck_resistance is not None:
+            acc = dataclasses.replace(acc, neck_resistance=acc.neck_resistance * t)
+        nodes.append(dataclasses.replace(nd, dampers={k: v * t for k, v in nd.dampers.items()},
+                                         accumulator=acc))
+    elements = []
+    for el in model.elements:
+        if isinstance(el, Orifice):
+            el = dataclasses.replace(el, resistance=el.linear_resistance(fl) * t,
+                                     discharge_coefficient=None, diameter=None, mean_flow=None)
+        else:
+            el = dataclasses.replace(el, section=secs[id(el.section)])
+        elements.append(el)
+    return model.with_changes(fluid=fluid, nodes=nodes, elements=elements)

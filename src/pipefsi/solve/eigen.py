@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -622,7 +623,7 @@ def _ww_counts(system: NodalSystem, omegas: np.ndarray) -> np.ndarray:
 
 
 def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, *,
-                         seed: int = 0, rtol: float = 1e-13) -> EigenResult:
+                         seed: int = 0, rtol: float = 1e-7, refine: bool = True) -> EigenResult:
     """All natural frequencies of an undamped model in ``[omega_lo, omega_hi)``.
 
     The Wittrick-Williams algorithm: the number of natural frequencies below
@@ -634,7 +635,11 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     Bisection of every interval that holds eigenvalues, all intervals at
     once, brackets each distinct frequency to ``rtol`` relative with its
     multiplicity; the eigenvectors span the null space of ``K`` there
-    (two steps of inverse iteration with a sparse LU with pivoting).
+    (inverse iteration with a sparse LU with pivoting), and Newton steps
+    on the projected pencil (:func:`_newton_clusters`) converge each
+    bracket's eigenvalues quadratically.  A Newton result must stay in its
+    certified bracket; where one does not, the brackets are bisected on to
+    ``1e-13`` instead.
 
     Parameters
     ----------
@@ -646,7 +651,10 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     seed : int
         Seed of the random start of inverse iteration.
     rtol : float
-        Relative width of the final brackets.
+        Relative width of the brackets handed to Newton.
+    refine : bool
+        Converge the eigenvalues (else: bracket midpoints and approximate
+        eigenvectors, as starting values for :func:`damped_by_continuation`).
     """
     if not (0 <= omega_lo < omega_hi):
         raise SolverError(f"invalid band [{omega_lo}, {omega_hi}]")
@@ -661,7 +669,52 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     counts = [(float(a), float(b), int(cb - ca)) for a, b, ca, cb
               in zip(grid[:-1], grid[1:], c[:-1], c[1:])]
     iv = [(grid[i], grid[i + 1], c[i], c[i + 1]) for i in range(grid.size - 1) if c[i + 1] > c[i]]
+    done, n_b = _ww_bisect(system, iv, rtol)
+    n_eval += n_b
+    clusters = _ww_clusters(done)
+    rng = np.random.default_rng(seed)
+    start = [(np.full(k, 0.5 * (a + b), dtype=complex), X) for (a, b, k), X in
+             zip(clusters, _null_spaces(system, clusters, rng))]
+    refined = start
+    if refine and start:
+        refined = _newton_clusters(system, start, real=True)
+        ok = refined is not None and all(
+            np.all((lam.real >= a - 1e-9 * b) & (lam.real <= b * (1 + 1e-9)))
+            for (lam, _), (a, b, _) in zip(refined, clusters))
+        n_eval += 40 * len(start)
+        if not ok:   # bisect to rounding instead
+            done, n_b = _ww_bisect(system, [(a, b, 0, k) for a, b, k in clusters], 1e-13)
+            n_eval += n_b
+            clusters = _ww_clusters(done)
+            refined = []
+            for (a, b, k), X in zip(clusters, _null_spaces(system, clusters, rng)):
+                refined.append(_rayleigh(system, 0.5 * (a + b), X))
+    out_l, out_x, out_r, out_c = [], [], [], []
+    for gi, ((lams, X), (a, b, k)) in enumerate(zip(refined, clusters)):
+        lams = lams.real
+        if k > 1 and np.ptp(lams) <= 1e-10 * abs(lams[0]):
+            X = _canonical_basis(X, seed)
+        for j in range(k):
+            out_l.append(complex(lams[j]))
+            out_x.append(X[:, j])
+            out_r.append(_matrix_residual(system, lams[j], X[:, j]) if refine else 0.0)
+            out_c.append(gi)
+    lam = np.array(out_l, dtype=complex)
+    keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
+        else np.zeros(0, dtype=int)
+    n = system.size
+    return EigenResult(
+        omega=lam[keep],
+        vectors=np.array(out_x).T[:, keep] if keep.size else np.zeros((n, 0), complex),
+        residual=np.array(out_r)[keep] if keep.size else np.zeros(0),
+        cluster=np.array(out_c)[keep] if keep.size else np.zeros(0, int),
+        counts=counts, n_factorisations=n_eval)
+
+
+def _ww_bisect(system: NodalSystem, iv: list, rtol: float) -> tuple[list, int]:
+    """Bisect brackets ``(a, b, count(a), count(b))`` until narrower than ``rtol``."""
     done: list[tuple[float, float, int]] = []
+    n_eval = 0
     for _ in range(80):
         wide = [t for t in iv if t[1] - t[0] > rtol * t[1]]
         done += [(a, b, int(cb - ca)) for a, b, ca, cb in iv if b - a <= rtol * b]
@@ -679,9 +732,12 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
                 iv.append((m, b, cmid, cb))
     else:  # pragma: no cover - 80 halvings reach any rtol above 1e-24
         raise SolverError("Wittrick-Williams bisection did not converge")
-    done.sort()
-    # brackets that touch (rounding next to a multiple eigenvalue can split its
-    # count between two neighbouring brackets) form one cluster
+    return sorted(done), n_eval
+
+
+def _ww_clusters(done: list) -> list[list]:
+    """Brackets that touch (rounding next to a multiple eigenvalue can split its
+    count between two neighbouring brackets) form one cluster ``[a, b, k]``."""
     clusters: list[list] = []
     for a, b, k in done:
         if clusters and a - clusters[-1][1] <= 1e-10 * b:
@@ -689,29 +745,29 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
             clusters[-1][2] += k
         else:
             clusters.append([a, b, k])
-    rng = np.random.default_rng(seed)
-    out_l, out_x, out_r, out_c = [], [], [], []
-    for gi, (a, b, k) in enumerate(clusters):
-        lam0 = 0.5 * (a + b)
-        X = _null_space(system, lam0, k, rng)
-        lams, X = _rayleigh(system, lam0, X)
-        if k > 1 and np.ptp(lams) <= 1e-10 * abs(lam0):
-            X = _canonical_basis(X, seed)
-        for j in range(k):
-            out_l.append(complex(lams[j].real))
-            out_x.append(X[:, j])
-            out_r.append(_matrix_residual(system, lams[j], X[:, j]))
-            out_c.append(gi)
-    lam = np.array(out_l, dtype=complex)
-    keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
-        else np.zeros(0, dtype=int)
-    n = system.size
-    return EigenResult(
-        omega=lam[keep],
-        vectors=np.array(out_x).T[:, keep] if keep.size else np.zeros((n, 0), complex),
-        residual=np.array(out_r)[keep] if keep.size else np.zeros(0),
-        cluster=np.array(out_c)[keep] if keep.size else np.zeros(0, int),
-        counts=counts, n_factorisations=n_eval)
+    return clusters
+
+
+def _null_spaces(system: NodalSystem, clusters: list, rng: np.random.Generator) -> list:
+    """Orthonormal bases ``(size, k)`` near the null space of ``K`` at each
+    cluster's midpoint (inverse iteration; all matrices in one evaluation)."""
+    import scipy.sparse.linalg as spl
+    if not clusters:
+        return []
+    lams = np.array([0.5 * (a + b) for a, b, _ in clusters])
+    Ms = system.matrices(lams * (1 + 4e-16) + 0j)
+    out = []
+    for (a, b, k), lam, M in zip(clusters, lams, Ms):
+        try:
+            lu = spl.splu(M)
+        except RuntimeError:
+            lu = spl.splu(system.matrix(complex(lam * (1 + 4e-14))))
+        X = rng.standard_normal((system.size, k + 2))
+        for _ in range(3):
+            X = np.linalg.qr(lu.solve(X.astype(complex)))[0]
+        _, _, Vh = np.linalg.svd(M @ X)
+        out.append(np.linalg.qr(X @ Vh.conj().T[:, -k:])[0])
+    return out
 
 
 def _null_space(system: NodalSystem, lam: float, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -807,6 +863,180 @@ def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:
     G = system.matrix(complex(z))
     normG = abs(G).sum(axis=0).max()
     return float(np.linalg.norm(G @ x) / (normG * np.linalg.norm(x)))
+
+
+def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8,
+                     tol: float = 1e-13, floor_tol: float = 1e-10,
+                     max_step: float = 0.1, real: bool = False) -> list | None:
+    """Residual inverse iteration with the projected pencil on many clusters at once.
+
+    ``clusters`` is a list of ``(lam (k,), X (size, k))``; every iteration
+    evaluates ``K`` and ``dK/domega`` of all clusters in one batch.  Returns
+    the converged clusters, or None where one does not converge (a step
+    larger than ``max_step |lam|``, or no convergence in ``iterations``).
+    Convergence: a step below ``tol |lam|``, or -- where the rounding of an
+    ill-conditioned eigenvalue stops the steps from shrinking -- below
+    ``floor_tol |lam|`` after all iterations.
+    """
+    import scipy.sparse.linalg as spl
+    cl = [(np.asarray(lam, dtype=complex), X) for lam, X in clusters]
+    active = list(range(len(cl)))
+    last = np.zeros(len(cl))
+    e = np.exp(0.5j * math.pi * np.arange(4))
+    for _ in range(iterations):
+        if not active:
+            return cl
+        centres = np.array([complex(np.mean(cl[i][0])) for i in active])
+        r = 1e-3 * np.abs(centres)
+        pts = np.concatenate([centres[:, None], centres[:, None] + r[:, None] * e], axis=1)
+        Ms = system.matrices(pts.ravel())
+        still = []
+        for j, i in enumerate(active):
+            K0 = Ms[5 * j]
+            dK = sum(Ms[5 * j + 1 + q] * np.conj(e[q]) for q in range(4)) / (4 * r[j])
+            lam, X = cl[i]
+            try:
+                Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
+            except RuntimeError:      # exactly at the eigenvalue: converged
+                continue
+            if not np.all(np.isfinite(Xn)):
+                return None
+            Xn = np.linalg.qr(Xn)[0]
+            try:
+                mu, Y = np.linalg.eig(np.linalg.solve(Xn.T @ (dK @ Xn), -(Xn.T @ (K0 @ Xn))))
+            except np.linalg.LinAlgError:
+                return None
+            c = centres[j]
+            if real:
+                mu, c = mu.real + 0j, complex(c.real)
+            if np.any(np.abs(mu) > max_step * abs(c)):
+                return None
+            order = np.argsort((c + mu).real)
+            Xn = Xn @ Y[:, order]
+            cl[i] = (c + mu[order], Xn / np.linalg.norm(Xn, axis=0))
+            last[i] = np.max(np.abs(mu)) / abs(c)
+            if last[i] > tol:
+                still.append(i)
+        active = still
+    return cl if all(last[i] <= floor_tol for i in active) else None
+
+
+def _region_count(system: NodalSystem, lo: float, hi: float, y0: float, tan_max: float,
+                  seed: int) -> tuple[int, int]:
+    """Number of eigenvalues in ``lo <= Re < hi, y0 <= Im <= tan_max Re`` (argument
+    principle on the boundary; :class:`_NearEigenvalue` if one lies on it), and
+    the number of points evaluated."""
+    s = _Sampler(system, real=False, rng=np.random.default_rng(seed))
+    corners = [complex(lo, y0), complex(hi, y0), complex(hi, tan_max * hi), complex(lo, tan_max * lo),
+               complex(lo, y0)]
+    segs = []
+    for a, b in zip(corners[:-1], corners[1:]):
+        # long edges in pieces no longer than a tenth of the band (16 nodes each)
+        n = max(1, int(math.ceil(abs(b - a) / (0.1 * (hi - lo)))))
+        pts = [a + (b - a) * i / n for i in range(n + 1)]
+        segs += list(zip(pts[:-1], pts[1:]))
+    wind = sum(s._windings(segs, strict=False))
+    k = wind / (2 * math.pi)
+    if abs(k - round(k)) > 1e-6:
+        raise SolverError(f"argument principle gave a non-integer count {k}")
+    return int(round(k)), s.n_lu
+
+
+def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: float,
+                           omega_hi: float, *, max_damping_ratio: float = 0.5, seed: int = 0,
+                           steps: Sequence[float] = (0.25, 0.5, 0.75, 1.0)) -> EigenResult | None:
+    """Natural frequencies of a damped model followed from its conservative one.
+
+    1. The conservative model (every dissipation times 0) is solved exactly
+       by Wittrick-Williams (:func:`undamped_eigenvalues`), somewhat beyond
+       the band.
+    2. Each eigenvalue (each multiplet with its eigenspace) is followed as
+       the dissipation grows to its value in ``steps``, by residual inverse
+       iteration with the projected pencil (:func:`_newton_clusters`), all
+       clusters in one batch per iteration.
+    3. The result is certified: the argument principle on the boundary of
+       the searched region (band times damping ratio up to
+       ``max_damping_ratio``) must count exactly the eigenvalues found in
+       it, all distinct.
+
+    Returns None when any of this fails (a step that does not converge,
+    eigenvalues that meet, a count that differs, an eigenvalue on the
+    region's boundary): the caller then uses the cell algorithm of
+    :func:`eigenvalues_in_band`, which needs no starting values.
+    """
+    tan_max = math.tan(math.asin(min(max_damping_ratio, 0.99)))
+    floor = 1e-4 * omega_hi
+    lo = max(omega_lo, floor)
+    s0 = system_at(0.0)
+    und = undamped_eigenvalues(s0, 0.0, 1.3 * omega_hi, seed=seed, rtol=1e-5, refine=False)
+    n_eval = und.n_factorisations
+    clusters = []
+    for c in np.unique(und.cluster):
+        idx = np.flatnonzero(und.cluster == c)
+        clusters.append((und.omega[idx].astype(complex), und.vectors[:, idx]))
+    system = s0
+    for t in steps:
+        system = system_at(t)
+        clusters = _newton_clusters(system, clusters)
+        if clusters is None:
+            log.debug("continuation: no convergence at t = %g", t)
+            return None
+    lam = np.concatenate([c[0] for c in clusters]) if clusters else np.zeros(0, complex)
+    # distinct: two starting values must not have met one eigenvalue
+    if lam.size > 1:
+        d = np.abs(lam[:, None] - lam[None, :]) + np.diag(np.full(lam.size, np.inf))
+        same = d < 1e-8 * np.abs(lam)[:, None]
+        groups = [i for i in range(len(clusters)) for _ in clusters[i][0]]
+        if any(same[i, j] and groups[i] != groups[j] for i in range(lam.size)
+               for j in range(lam.size)):
+            log.debug("continuation: two eigenvalues met")
+            return None
+    w0 = (omega_hi - lo) / 8
+    y0 = -0.5 * w0
+    # the region's sides in gaps of the spectrum (the band ends move outward,
+    # the floor inward), the slanted top clear of eigenvalues
+    lo_c, hi_c, tan_c = lo, omega_hi, tan_max
+    for _ in range(8):
+        near_lo = np.abs(lam.real - lo_c) < 0.02 * w0
+        near_hi = np.abs(lam.real - hi_c) < 0.02 * w0
+        near_top = np.abs(lam.imag - tan_c * lam.real) < 0.02 * w0
+        if not (near_lo.any() or near_hi.any() or near_top.any()):
+            break
+        if near_lo.any():
+            lo_c = max(0.5 * lo_c, lo_c - 0.05 * w0) if lo_c > floor else lo_c + 0.05 * w0
+        if near_hi.any():
+            hi_c += 0.05 * w0
+        if near_top.any():
+            tan_c *= 1.03
+    try:
+        k, n_ph = _region_count(system, lo_c, hi_c, y0, tan_c, seed)
+    except _NearEigenvalue:
+        log.debug("continuation: an eigenvalue on the region's boundary")
+        return None
+    n_eval += n_ph + sum(8 * 5 for _ in clusters)
+    inside = (lam.real >= lo_c) & (lam.real < hi_c) & (lam.imag <= tan_c * lam.real) & (lam.imag >= y0)
+    if int(np.count_nonzero(inside)) != k:
+        log.debug("continuation: %d eigenvalues found, %d counted", np.count_nonzero(inside), k)
+        return None
+    out_l, out_x, out_r, out_c = [], [], [], []
+    for gi, (lc, X) in enumerate(clusters):
+        for j in range(lc.size):
+            out_l.append(lc[j])
+            out_x.append(X[:, j])
+            out_r.append(_matrix_residual(system, lc[j], X[:, j]))
+            out_c.append(gi)
+    lam = np.array(out_l, dtype=complex)
+    keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)
+                          & (lam.imag <= tan_max * lam.real * (1 + 1e-12))) if lam.size \
+        else np.zeros(0, dtype=int)
+    keep = keep[np.argsort(lam.real[keep], kind="stable")]
+    n = system.size
+    return EigenResult(
+        omega=lam[keep],
+        vectors=np.array(out_x).T[:, keep] if keep.size else np.zeros((n, 0), complex),
+        residual=np.array(out_r)[keep] if keep.size else np.zeros(0),
+        cluster=np.array(out_c)[keep] if keep.size else np.zeros(0, int),
+        counts=[(lo_c, hi_c, k)], n_factorisations=n_eval)
 
 
 def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *,

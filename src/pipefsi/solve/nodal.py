@@ -530,6 +530,16 @@ class NodalSystem:
         self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
                                 for gi in range(len(self._lengths))]
 
+    def _flat(self, omega: np.ndarray, count: bool = False, logdet: bool = False):
+        """The flat block storage of the scaled ``K`` ``(n, flat)`` (and ``sum log D``, counts)."""
+        vals, ld, J0 = self._segment_values(omega, count=count)
+        if self._pt_rows.size:
+            c = self._pt_coef
+            w = omega[:, None]
+            vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
+        flat = np.ascontiguousarray((self._scatter @ vals.T).T)
+        return (flat, ld, J0) if logdet else flat
+
     def blocks(self, omega: np.ndarray, count: bool = False):
         """Block entries of the scaled ``K`` at each frequency.
 
@@ -545,12 +555,7 @@ class NodalSystem:
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         n = omega.shape[0]
-        vals, ld, J0 = self._segment_values(omega, count=count)
-        if self._pt_rows.size:
-            c = self._pt_coef
-            w = omega[:, None]
-            vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
-        flat = (self._scatter @ vals.T).T
+        flat, ld, J0 = self._flat(omega, count=count, logdet=True)
         bs = [u.size for u in self.block_unknowns]
         A = {}
         for (i, j), off in self._pair_off.items():
@@ -562,21 +567,22 @@ class NodalSystem:
     def matrices(self, omega: np.ndarray) -> list[sp.csc_matrix]:
         """Scaled ``K`` as sparse matrices at several frequencies (one evaluation)."""
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-        A, _ = self.blocks(omega)
-        if not hasattr(self, "_csc_index"):
+        flat = self._flat(omega)
+        if not hasattr(self, "_csc"):
+            bs = [u.size for u in self.block_unknowns]
             rows, cols = [], []
-            for (i, j) in A:
+            for (i, j) in self._pair_list:
                 ri, cj = self.block_unknowns[i], self.block_unknowns[j]
                 rows.append(np.repeat(ri, cj.size))
                 cols.append(np.tile(cj, ri.size))
-            self._csc_index = (np.concatenate(rows), np.concatenate(cols)) if rows else \
-                (np.zeros(0, int), np.zeros(0, int))
-        r, c = self._csc_index
-        out = []
-        for k in range(omega.shape[0]):
-            vals = np.concatenate([B[k].ravel() for B in A.values()]) if A else np.zeros(0)
-            out.append(sp.csc_matrix((vals, (r, c)), shape=(self.size, self.size)))
-        return out
+            r = np.concatenate(rows) if rows else np.zeros(0, int)
+            c = np.concatenate(cols) if cols else np.zeros(0, int)
+            order = np.lexsort((r, c))                       # CSC: by column, then row
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.size))])
+            self._csc = (order, r[order].astype(np.int32), indptr.astype(np.int32))
+        order, indices, indptr = self._csc
+        return [sp.csc_matrix((flat[k, order], indices, indptr), shape=(self.size, self.size))
+                for k in range(omega.shape[0])]
 
     def matrix(self, omega: complex) -> sp.csc_matrix:
         """Scaled ``K(omega)`` as a sparse matrix (one frequency)."""
