@@ -81,23 +81,22 @@ def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray)
         p = mesh.props
         h = mesh.piece_length
         Q = mesh.Q
-        for i in range(mesh.pieces):
-            Sl0 = states[:, mesh.first_station + i, :] @ Q
-            for x, wgt in zip(_GX, _GW):
-                t = 0.5 * h * (x + 1.0)
-                T = field_matrix(p, omega, t)
-                S = np.einsum("nij,nj->ni", T, Sl0)
-                uz = S[:, 2]
-                wl = uz + S[:, 13] / p.Af
-                dens = np.stack([
-                    p.rho_t_At * np.abs(uz) ** 2,
-                    p.rho_f * p.Af * np.abs(wl) ** 2,
-                    p.m * (np.abs(S[:, 0]) ** 2 + np.abs(S[:, 1]) ** 2)
-                    + p.r * (np.abs(S[:, 3]) ** 2 + np.abs(S[:, 4]) ** 2),
-                    p.rhoJ * np.abs(S[:, 5]) ** 2,
-                    np.zeros(n),
-                ], axis=1)
-                E += (0.5 * h * wgt) * dens * w2[:, None]
+        # local states at the start of every piece: (n, pieces, 14)
+        Sl0 = states[:, mesh.first_station:mesh.last_station, :] @ Q
+        for x, wgt in zip(_GX, _GW):
+            T = field_matrix(p, omega, 0.5 * h * (x + 1.0))          # equal pieces: one T
+            S = np.einsum("nij,npj->npi", T, Sl0)
+            uz = S[..., 2]
+            wl = uz + S[..., 13] / p.Af
+            dens = np.stack([
+                p.rho_t_At * np.abs(uz) ** 2,
+                p.rho_f * p.Af * np.abs(wl) ** 2,
+                p.m * (np.abs(S[..., 0]) ** 2 + np.abs(S[..., 1]) ** 2)
+                + p.r * (np.abs(S[..., 3]) ** 2 + np.abs(S[..., 4]) ** 2),
+                p.rhoJ * np.abs(S[..., 5]) ** 2,
+                np.zeros(uz.shape),
+            ], axis=-1).sum(axis=1)
+            E += (0.5 * h * wgt) * dens * w2[:, None]
     for nd in model.nodes:
         st = system.node_ends[nd.name][0][0]
         u = states[:, st, 0:3]

@@ -147,10 +147,11 @@ def join(KA: np.ndarray, KB: np.ndarray, *, count: bool = False):
     X = np.linalg.solve(pivot, np.concatenate([a21, b12], axis=-1))
     XA, XB = X[..., :n], X[..., n:]
     K = np.empty(KA.shape, dtype=complex)
-    K[..., :n, :n] = a11 - a12 @ XA
+    K11, K22 = a11 - a12 @ XA, b22 - b21 @ XB
+    K[..., :n, :n] = 0.5 * (K11 + np.swapaxes(K11, -1, -2))
     K[..., :n, n:] = -a12 @ XB
-    K[..., n:, :n] = -b21 @ XA
-    K[..., n:, n:] = b22 - b21 @ XB
+    K[..., n:, :n] = np.swapaxes(K[..., :n, n:], -1, -2)
+    K[..., n:, n:] = 0.5 * (K22 + np.swapaxes(K22, -1, -2))
     if count:
         return K, _logdet(pivot), negative_count(pivot)
     return K, _logdet(pivot)
@@ -285,7 +286,9 @@ def _join2(A, B, count: bool):
         neg = (det.real < 0).astype(int) if count else None
         mm = np.multiply
     XA, XB = mm(ip, a21), mm(ip, b12)
-    return ((a11 - mm(a12, XA), -mm(a12, XB), -mm(b21, XA), b22 - mm(b21, XB)),
+    K12 = -mm(a12, XB)
+    # symmetric in exact arithmetic: keep it so to the last bit (reciprocity)
+    return ((_sym(a11 - mm(a12, XA)), K12, np.swapaxes(K12, -1, -2), _sym(b22 - mm(b21, XB))),
             np.log(det.astype(complex)), neg)
 
 

@@ -689,7 +689,7 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
             refined = []
             for (a, b, k), X in zip(clusters, _null_spaces(system, clusters, rng)):
                 refined.append(_rayleigh(system, 0.5 * (a + b), X))
-    out_l, out_x, out_r, out_c = [], [], [], []
+    out_l, out_x, out_c = [], [], []
     for gi, ((lams, X), (a, b, k)) in enumerate(zip(refined, clusters)):
         lams = lams.real
         if k > 1 and np.ptp(lams) <= 1e-10 * abs(lams[0]):
@@ -697,8 +697,9 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
         for j in range(k):
             out_l.append(complex(lams[j]))
             out_x.append(X[:, j])
-            out_r.append(_matrix_residual(system, lams[j], X[:, j]) if refine else 0.0)
             out_c.append(gi)
+    out_r = list(_residuals(system, np.array(out_l), np.array(out_x).T)) if refine and out_l \
+        else [0.0] * len(out_l)
     lam = np.array(out_l, dtype=complex)
     keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
         else np.zeros(0, dtype=int)
@@ -859,6 +860,17 @@ def _canonical_basis(X: np.ndarray, seed: int) -> np.ndarray:
     return np.linalg.qr(X @ (X.conj().T @ V))[0]
 
 
+def _residuals(system: NodalSystem, lam: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """:func:`_matrix_residual` of many eigenpairs, the matrices in one evaluation."""
+    if lam.size == 0:
+        return np.zeros(0)
+    out = np.empty(lam.size)
+    for j, G in enumerate(system.matrices(np.asarray(lam, dtype=complex))):
+        normG = abs(G).sum(axis=0).max()
+        out[j] = np.linalg.norm(G @ X[:, j]) / (normG * np.linalg.norm(X[:, j]))
+    return out
+
+
 def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:
     G = system.matrix(complex(z))
     normG = abs(G).sum(axis=0).max()
@@ -882,18 +894,14 @@ def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8
     cl = [(np.asarray(lam, dtype=complex), X) for lam, X in clusters]
     active = list(range(len(cl)))
     last = np.zeros(len(cl))
-    e = np.exp(0.5j * math.pi * np.arange(4))
     for _ in range(iterations):
         if not active:
             return cl
         centres = np.array([complex(np.mean(cl[i][0])) for i in active])
-        r = 1e-3 * np.abs(centres)
-        pts = np.concatenate([centres[:, None], centres[:, None] + r[:, None] * e], axis=1)
-        Ms = system.matrices(pts.ravel())
+        Ks, dKs = system.matrices_and_derivatives(centres)
         still = []
         for j, i in enumerate(active):
-            K0 = Ms[5 * j]
-            dK = sum(Ms[5 * j + 1 + q] * np.conj(e[q]) for q in range(4)) / (4 * r[j])
+            K0, dK = Ks[j], dKs[j]
             lam, X = cl[i]
             try:
                 Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
@@ -913,8 +921,12 @@ def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8
                 return None
             order = np.argsort((c + mu).real)
             Xn = Xn @ Y[:, order]
-            cl[i] = (c + mu[order], Xn / np.linalg.norm(Xn, axis=0))
-            last[i] = np.max(np.abs(mu)) / abs(c)
+            new = c + mu[order]
+            # the change of the cluster's eigenvalues (a cluster that damping
+            # splits keeps its members apart from the centre)
+            last[i] = np.max(np.abs(new - np.sort_complex(lam) if lam.size == new.size
+                                    else mu)) / abs(c)
+            cl[i] = (new, Xn / np.linalg.norm(Xn, axis=0))
             if last[i] > tol:
                 still.append(i)
         active = still
@@ -1018,14 +1030,14 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
     if int(np.count_nonzero(inside)) != k:
         log.debug("continuation: %d eigenvalues found, %d counted", np.count_nonzero(inside), k)
         return None
-    out_l, out_x, out_r, out_c = [], [], [], []
+    out_l, out_x, out_c = [], [], []
     for gi, (lc, X) in enumerate(clusters):
         for j in range(lc.size):
             out_l.append(lc[j])
             out_x.append(X[:, j])
-            out_r.append(_matrix_residual(system, lc[j], X[:, j]))
             out_c.append(gi)
     lam = np.array(out_l, dtype=complex)
+    out_r = list(_residuals(system, lam, np.array(out_x).T)) if lam.size else []
     keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)
                           & (lam.imag <= tan_max * lam.real * (1 + 1e-12))) if lam.size \
         else np.zeros(0, dtype=int)

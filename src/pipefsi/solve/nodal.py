@@ -567,7 +567,21 @@ class NodalSystem:
     def matrices(self, omega: np.ndarray) -> list[sp.csc_matrix]:
         """Scaled ``K`` as sparse matrices at several frequencies (one evaluation)."""
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-        flat = self._flat(omega)
+        return self.to_sparse(self._flat(omega))
+
+    def matrices_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-3):
+        """``K`` and ``dK/domega`` (Cauchy integral on 4 points at ``rel_radius |omega|``)
+        as sparse matrices at several frequencies, in one evaluation."""
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        e = np.exp(0.5j * np.pi * np.arange(4))
+        r = rel_radius * np.abs(omega)
+        pts = np.concatenate([omega[:, None], omega[:, None] + r[:, None] * e], axis=1)
+        flat = self._flat(pts.ravel()).reshape(omega.shape[0], 5, -1)
+        dflat = np.einsum("nqf,q->nf", flat[:, 1:], np.conj(e)) / (4 * r[:, None])
+        return self.to_sparse(flat[:, 0]), self.to_sparse(dflat)
+
+    def to_sparse(self, flat: np.ndarray) -> list[sp.csc_matrix]:
+        """Sparse matrices from flat block storage ``(n, flat)``."""
         if not hasattr(self, "_csc"):
             bs = [u.size for u in self.block_unknowns]
             rows, cols = [], []
@@ -582,7 +596,7 @@ class NodalSystem:
             self._csc = (order, r[order].astype(np.int32), indptr.astype(np.int32))
         order, indices, indptr = self._csc
         return [sp.csc_matrix((flat[k, order], indices, indptr), shape=(self.size, self.size))
-                for k in range(omega.shape[0])]
+                for k in range(flat.shape[0])]
 
     def matrix(self, omega: complex) -> sp.csc_matrix:
         """Scaled ``K(omega)`` as a sparse matrix (one frequency)."""
@@ -702,7 +716,7 @@ class NodalSystem:
                 out[:, m.first_station:m.last_station + 1] = self._line_states(x, omega, el, s)
         for el in self.model.elements:
             if isinstance(el, Orifice):
-                self._orifice_states(out, x, omega, el, prescribed)
+                self._orifice_states(out, x, omega, el, prescribed, excitation)
         return out
 
     def _line_states(self, x, omega, el, s: np.ndarray) -> np.ndarray:
@@ -724,13 +738,13 @@ class NodalSystem:
             out[:, sel] = Sl @ Q.T
         return out
 
-    def _orifice_states(self, out, x, omega, el, prescribed) -> None:
+    def _orifice_states(self, out, x, omega, el, prescribed, excitation=None) -> None:
         """States at an orifice's two stations: ``u, theta`` of its (shared) nodes,
         the force through it from the balance of the nodes on one side, ``zeta``
         its volume, ``P`` each side's pressure."""
         m = self.meshes[el.name]
         zeta = self._values(x, np.array([self.orifice_dof[el.name]]))[:, 0]
-        F = self._force_through(out, omega, x, el)
+        F = self._force_through(out, omega, x, el, excitation)
         for st, nd in ((m.first_station, el.start), (m.last_station, el.end)):
             q = self._values(x, self.node_dofs[nd])
             if prescribed == nd:
@@ -740,18 +754,23 @@ class NodalSystem:
             out[:, st, P] = q[:, 6]
             out[:, st, ZETA] = zeta
 
-    def _force_through(self, out, omega, x, el) -> np.ndarray:
-        """Force and moment (6) through an orifice: the balance of the nodes on its end side."""
+    def _force_through(self, out, omega, x, el, excitation=None) -> np.ndarray:
+        """Force and moment (6) through an orifice, from the node balance of the
+        nodes on one side of it (its end side, or for a component restrained
+        there, its start side: each restraint acts once per rigid group)."""
         side = _side_nodes(self.model, el)
+        other = [nd.name for nd in self.model.nodes
+                 if self._groups[nd.name] == self._groups[el.start] and nd.name not in side]
+        F_end = self._side_balance(out, omega, x, el, side, excitation)
+        F_start = -self._side_balance(out, omega, x, el, other, excitation)
+        held = np.array([any(dof in self.fixed[nm] for nm in side) for dof in NODE_DOFS])
+        return np.where(held[None, :], F_start, F_end)
+
+    def _side_balance(self, out, omega, x, el, nodes, excitation) -> np.ndarray:
+        """Sum over ``nodes`` of ``sum_start g(0) - sum_end g(l) + f`` (without ``el``
+        and without the orifices inside the set)."""
         n = omega.shape[0]
         F = np.zeros((n, 6), dtype=complex)
-        # sum over the end side of the node balance without this orifice:
-        # sum_start g(0) - sum_end g(l) + point forces (= 0 with F_o entering as -F_o)
-        react_free = all(not self.fixed[nm] for nm in side)
-        nodes = side if react_free else [nd.name for nd in self.model.nodes
-                                         if self._groups[nd.name] == self._groups[el.start]
-                                         and nd.name not in side]
-        sign = 1.0 if react_free else -1.0
         for nm in nodes:
             nd = self.model.node(nm)
             for other in self.model.elements:
@@ -772,7 +791,11 @@ class NodalSystem:
                 k = nd.springs.get(dof, 0.0) + 1j * omega * nd.dampers.get(dof, 0.0)
                 vec = u if i < 3 else th
                 F[:, i] -= k * vec[:, i % 3]
-        return sign * F
+            if excitation is not None:           # the unit load of the excitation
+                en, _, edof = parse_location(excitation)
+                if en == nm and edof in _FORCE_DOFS:
+                    F[:, _FORCE_DOFS.index(edof)] += 1.0
+        return F
 
 
 def _side_nodes(model: Model, orifice: Orifice) -> list[str]:
@@ -956,13 +979,14 @@ class Factorisation:
             b = b[:, :, None]
             vec = True
         y = {p: b[:, sysm.block_unknowns[p], :].copy() for p in range(sysm.n_blocks)}
-        for p, inv, nbrs, X, lower in self._steps:
-            y[p] = inv @ y[p]
-            for i, Aip in zip(nbrs, lower):
-                y[i] = y[i] - Aip @ y[p]
-        for p, inv, nbrs, X, lower in reversed(self._steps):
-            if nbrs:
-                y[p] = y[p] - X @ np.concatenate([y[j] for j in nbrs], axis=1)
+        with np.errstate(all="ignore"):   # an exactly singular pivot gives inf: checked by residual()
+            for p, inv, nbrs, X, lower in self._steps:
+                y[p] = inv @ y[p]
+                for i, Aip in zip(nbrs, lower):
+                    y[i] = y[i] - Aip @ y[p]
+            for p, inv, nbrs, X, lower in reversed(self._steps):
+                if nbrs:
+                    y[p] = y[p] - X @ np.concatenate([y[j] for j in nbrs], axis=1)
         x = np.empty(b.shape, dtype=complex)
         for p in range(sysm.n_blocks):
             x[:, sysm.block_unknowns[p], :] = y[p]
@@ -979,14 +1003,16 @@ class Factorisation:
             x, b = x[:, :, None], b[:, :, None]
         r = -b.astype(complex)
         rowsum = np.zeros((x.shape[0], sysm.size))
-        for (i, j), B in self._A.items():
-            ri, cj = sysm.block_unknowns[i], sysm.block_unknowns[j]
-            r[:, ri] += B @ x[:, cj]
-            rowsum[:, ri] += np.abs(B).sum(axis=2)
-        num = np.abs(r).max(axis=(1, 2))
-        den = rowsum.max(axis=1) * np.abs(x).max(axis=(1, 2)) + np.abs(b).max(axis=(1, 2))
         with np.errstate(all="ignore"):
-            return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+            for (i, j), B in self._A.items():
+                ri, cj = sysm.block_unknowns[i], sysm.block_unknowns[j]
+                r[:, ri] += B @ x[:, cj]
+                rowsum[:, ri] += np.abs(B).sum(axis=2)
+            num = np.abs(r).max(axis=(1, 2))
+            den = rowsum.max(axis=1) * np.abs(x).max(axis=(1, 2)) + np.abs(b).max(axis=(1, 2))
+            res = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+        # a solution that is not finite is no solution
+        return np.where(np.all(np.isfinite(x), axis=(1, 2)) & np.isfinite(res), res, np.inf)
 
 
 def _safe_inv(A: np.ndarray) -> np.ndarray:
