@@ -14,8 +14,9 @@ import pytest
 import scipy.sparse.linalg as spl
 
 import pipefsi as pf
-from pipefsi.analysis import _system_for
 from pipefsi.solve import eigen
+from oracles.station import eigen as station_eigen
+from oracles.station.system import GlobalSystem
 
 DATA = Path(__file__).parent / "data"
 
@@ -23,12 +24,14 @@ DATA = Path(__file__).parent / "data"
 def _winding(system, corners, n0: int = 60, max_step: float = 0.25) -> float:
     """Winding number of ``det G`` along the closed polygon ``corners`` [rad/s].
 
-    Independent of the solver's contour code: ``n0`` equal steps per side,
-    each bisected until the phase (from the sparse LU, ``eigen.logdet``) turns
-    by less than ``max_step`` rad -- about a sixth of the solver's pi/2 bound.
+    Independent of the solver: ``det G`` of the station-level system (the
+    previous solver, kept as the oracle in tests/oracles/station) from its
+    sparse LU, ``n0`` equal steps per side, each bisected until the phase
+    turns by less than ``max_step`` rad -- about a sixth of the solver's pi/2
+    bound.
     """
     def phase(z: complex) -> float:
-        return eigen.logdet(spl.splu(system.matrix(z))).imag
+        return station_eigen.logdet(spl.splu(system.matrix(z))).imag
 
     total = 0.0
     for a, b in zip(corners, corners[1:] + corners[:1]):
@@ -59,6 +62,14 @@ def _loss_factor_frame(eta: float) -> pf.Model:
     return pf.Model(fl, nodes, [pf.Pipe("P1", "A", "B", sec), pf.Pipe("P2", "B", "C", sec)])
 
 
+def _cell_algorithm_only(monkeypatch) -> None:
+    """Damped models are solved by continuation from the conservative model;
+    these cases test the cell algorithm (the fallback), so switch the
+    continuation off."""
+    import pipefsi.analysis
+    monkeypatch.setattr(pipefsi.analysis, "damped_by_continuation", lambda *a, **k: None)
+
+
 @pytest.fixture(scope="module")
 def undamped_frame_omega() -> np.ndarray:
     """Eigenvalues [rad/s] of the undamped frame below 900 Hz."""
@@ -87,6 +98,7 @@ def test_spoilt_pass1_approximation_is_solved_again(monkeypatch, caplog, undampe
         return lam, X, sv
 
     monkeypatch.setattr(eigen, "_beyn_from_moments", spoil)
+    _cell_algorithm_only(monkeypatch)
     with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
         ds = pf.natural_frequencies(_loss_factor_frame(0.05), f_max=900.0)
     assert spoilt, "the spoilt cell was never evaluated: the test would prove nothing"
@@ -119,6 +131,7 @@ def test_refined_eigenvalue_in_the_wrong_cell_is_caught(monkeypatch, caplog, und
             yield lam, X
 
     monkeypatch.setattr(eigen, "_refine", misplace)
+    _cell_algorithm_only(monkeypatch)
     with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
         ds = pf.natural_frequencies(_loss_factor_frame(0.05), f_max=900.0)
     assert len(calls) >= 2 and any("re-solving" in r.getMessage() for r in caplog.records)
@@ -198,7 +211,7 @@ def test_dense_damped_cluster_seed9():
     ds = pf.natural_frequencies(m, f_max=1000.0)
     assert float(ds.residual.max()) < 1e-10
     om = ds.omega.values
-    system = _system_for(m, 2 * math.pi * 1000.0, True, 0.5)
+    system = GlobalSystem(m, 2 * math.pi * 1000.0 * (1.3 + math.tan(math.asin(0.5))))
     tan = math.tan(math.asin(0.5))
     x0, x1 = 2 * math.pi * 880.0, 2 * math.pi * 1000.0
     y0 = -2 * math.pi * 5.0

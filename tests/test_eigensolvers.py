@@ -1,0 +1,101 @@
+"""The eigensolver's three paths give the same natural frequencies.
+
+* undamped models: Wittrick-Williams counts and Newton on the node system;
+* damped models: continuation from the conservative model, certified by the
+  argument principle on the region's boundary;
+* the cell algorithm (argument principle per cell, Beyn, refinement), the
+  fallback of the continuation.
+
+Each pair solves the same exact eigenproblem by different means, so they
+agree to rounding: rtol 1e-9 on the eigenvalues (measured 1e-14 .. 1e-11;
+the bound of the issue that replaced the station-level solver).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pipefsi as pf
+import pipefsi.analysis
+from pipefsi.solve import eigen
+from pipefsi.variants import damping_scaled
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _cells(monkeypatch, model, f_max):
+    monkeypatch.setattr(pipefsi.analysis, "damped_by_continuation", lambda *a, **k: None)
+    return pf.natural_frequencies(model, f_max=f_max)
+
+
+@pytest.mark.parametrize("name, f_max", [("system1.toml", 300.0), ("tee.toml", 400.0),
+                                         ("hose_accumulator.toml", 300.0)])
+def test_continuation_equals_cell_algorithm(monkeypatch, caplog, name, f_max):
+    model = pf.io.load(EXAMPLES / name)
+    assert pf.is_damped(model)
+    with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
+        a = pf.natural_frequencies(model, f_max=f_max)
+    # the continuation gave this result (it logs why whenever it gives up)
+    assert not any("continuation" in r.getMessage() for r in caplog.records)
+    with monkeypatch.context() as mp:
+        b = _cells(mp, model, f_max)
+    assert a.sizes["mode"] == b.sizes["mode"] > 5
+    np.testing.assert_allclose(a.omega.values, b.omega.values, rtol=1e-9)
+    # the same eigenspaces: multiplets and kinds
+    assert list(a.kind.values) == list(b.kind.values)
+
+
+def test_continuation_failure_falls_back(monkeypatch, caplog):
+    # a Newton step that never converges: the cell algorithm takes over and
+    # the result is the same
+    model = pf.io.load(EXAMPLES / "tee.toml")
+    ref = pf.natural_frequencies(model, f_max=300.0)
+    monkeypatch.setattr(eigen, "_newton_clusters", lambda *a, **k: None)
+    with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
+        ds = pf.natural_frequencies(model, f_max=300.0)
+    assert any("continuation" in r.getMessage() for r in caplog.records)
+    np.testing.assert_allclose(ds.omega.values, ref.omega.values, rtol=1e-9)
+
+
+def test_count_mismatch_falls_back(monkeypatch, caplog):
+    # the certification: if the region's count disagrees with what was
+    # followed, the result must not be returned as complete
+    model = pf.io.load(EXAMPLES / "system1.toml")
+    ref = pf.natural_frequencies(model, f_max=200.0)
+    real = eigen._region_count
+    monkeypatch.setattr(eigen, "_region_count", lambda *a, **k: (real(*a, **k)[0] + 1, 0))
+    with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
+        ds = pf.natural_frequencies(model, f_max=200.0)
+    assert any("counted" in r.getMessage() for r in caplog.records)
+    np.testing.assert_allclose(ds.omega.values, ref.omega.values, rtol=1e-9)
+
+
+def test_undamped_wittrick_williams_equals_cell_algorithm():
+    # an undamped L-frame: WW + Newton against the cell algorithm run directly
+    model = damping_scaled(pf.io.load(EXAMPLES / "system2.toml"), 0.0)
+    assert not pf.is_damped(model)
+    wmax = 2 * math.pi * 400.0
+    system = pipefsi.analysis._system_for(model, wmax, False, 0.5)
+    a = eigen.undamped_eigenvalues(system, 0.0, wmax)
+    b = eigen.eigenvalues_in_band(system, 0.0, wmax, damped=True, max_damping_ratio=0.01)
+    assert a.omega.size == b.omega.size > 10
+    np.testing.assert_allclose(a.omega.real, b.omega.real, rtol=1e-9)
+    assert np.all(np.abs(b.omega.imag) < 1e-9 * np.abs(b.omega))
+
+
+def test_damping_scaled_is_conservative_at_zero_and_identity_at_one():
+    for name in ("system1.toml", "tee.toml", "hose_accumulator.toml"):
+        model = pf.io.load(EXAMPLES / name)
+        assert not pf.is_damped(damping_scaled(model, 0.0))
+        w = 2 * math.pi * np.array([13.0 + 2j, 170.0 - 5j])
+        s1 = pipefsi.analysis._system_for(model, 2 * math.pi * 300, True, 0.5)
+        s2 = pipefsi.analysis._system_for(damping_scaled(model, 1.0), 2 * math.pi * 300, True, 0.5)
+        # identical systems (rtol 1e-14: the same arithmetic)
+        a = [m.toarray() for m in s1.matrices(w)]
+        b = [m.toarray() for m in s2.matrices(w)]
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-14 * np.abs(x).max())
