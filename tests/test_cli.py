@@ -174,3 +174,26 @@ def test_missing_file_one_line(capsys):
 def test_debug_shows_traceback(capsys):
     with pytest.raises(pf.ModelError):
         main(["--debug", "check", "/nonexistent/model.toml"])
+
+
+def test_progress_line_appears_only_after_its_delay(capsys):
+    from pipefsi.cli import DelayedProgress
+    quiet = DelayedProgress("natural frequencies", delay=3600.0)
+    quiet(1, 4)
+    quiet.close()
+    assert capsys.readouterr().err == ""
+    bar = DelayedProgress("natural frequencies", delay=0.0)
+    bar(1, 4)
+    bar(4, 4)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "natural frequencies" in err and "4/4" in err and err.endswith("\n")
+
+
+def test_natural_frequencies_reports_progress():
+    import pipefsi as pf
+    calls = []
+    model = pf.io.load(Path(__file__).resolve().parent.parent / "examples" / "system1.toml")
+    pf.natural_frequencies(model, f_max=60.0, progress=lambda a, b: calls.append((a, b)))
+    assert calls and calls[-1][0] == calls[-1][1]
+    assert all(a <= b for a, b in calls)

@@ -83,7 +83,8 @@ def _normalise(system: NodalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[n
 
 
 def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
-                        max_damping_ratio: float = 0.5, seed: int = 0) -> xr.Dataset:
+                        max_damping_ratio: float = 0.5, seed: int = 0,
+                        progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
     """All natural frequencies of ``model`` in ``[f_min, f_max]``.
 
     Counted by the argument principle and computed by a contour-integral
@@ -103,6 +104,9 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
         Damped models: modes with a larger damping ratio are not searched for.
     seed : int, optional
         Seed of the eigensolver's random probing (no effect beyond rounding).
+    progress : callable, optional
+        Called as ``progress(done, total)`` as the solver proceeds (stages of
+        the continuation, or cells of the contour algorithm).
 
     Returns
     -------
@@ -130,10 +134,12 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
         res = damped_by_continuation(
             lambda t: system if t == 1.0 else NodalSystem(damping_scaled(model, t), reach,
                                                           interior=True),
-            2 * math.pi * f_min, wmax, max_damping_ratio=max_damping_ratio, seed=seed)
+            2 * math.pi * f_min, wmax, max_damping_ratio=max_damping_ratio, seed=seed,
+            progress=progress)
     if res is None:
         res = eigenvalues_in_band(system, 2 * math.pi * f_min, wmax, damped=damped,
-                                  max_damping_ratio=max_damping_ratio, seed=seed)
+                                  max_damping_ratio=max_damping_ratio, seed=seed,
+                                  progress=progress)
     if res.residual.size and res.residual.max() > 1e-8:
         bad = np.argmax(res.residual)
         raise SolverError(f"eigenpair at {res.omega[bad].real / (2 * math.pi):.6g} Hz has residual "

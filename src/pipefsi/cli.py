@@ -151,7 +151,11 @@ def _cmd_modes(args) -> int:
     fmin = _freq(args.fmin, "--fmin")
     _check_outputs(args)
     model = load(args.model)
-    ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping)
+    bar = DelayedProgress("natural frequencies") if sys.stderr.isatty() else None
+    ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping,
+                             progress=bar)
+    if bar is not None:
+        bar.close()
     if args.json:
         print(json.dumps(_modes_json(ds)))
     else:
@@ -227,6 +231,35 @@ def _cmd_frf(args) -> int:
         from . import plot
         plot.save(plot.frf(ds), args.plot)
     return 0
+
+
+class DelayedProgress:
+    """A progress line on stderr that appears only once a run has lasted ``delay`` s.
+
+    Call it as ``progress(done, total)``; :meth:`close` ends the line.
+    """
+
+    def __init__(self, what: str, delay: float = 2.0) -> None:
+        import time
+        self._clock = time.monotonic
+        self._start = self._clock()
+        self._what = what
+        self._delay = delay
+        self._shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._clock() - self._start < self._delay:
+            return
+        self._shown = True
+        width = 30
+        k = int(width * done / max(total, 1))
+        sys.stderr.write(f"\rpipefsi: {self._what} [{'#' * k}{'.' * (width - k)}] {done}/{total}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self._shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
 
 
 def _progress(done: int, total: int) -> None:

@@ -956,7 +956,9 @@ def _region_count(system: NodalSystem, lo: float, hi: float, y0: float, tan_max:
 
 def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: float,
                            omega_hi: float, *, max_damping_ratio: float = 0.5, seed: int = 0,
-                           steps: Sequence[float] = (0.25, 0.5, 0.75, 1.0)) -> EigenResult | None:
+                           steps: Sequence[float] = (0.25, 0.5, 0.75, 1.0),
+                           progress: Callable[[int, int], None] | None = None
+                           ) -> EigenResult | None:
     """Natural frequencies of a damped model followed from its conservative one.
 
     1. The conservative model (every dissipation times 0) is solved exactly
@@ -975,24 +977,32 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
     eigenvalues that meet, a count that differs, an eigenvalue on the
     region's boundary): the caller then uses the cell algorithm of
     :func:`eigenvalues_in_band`, which needs no starting values.
+    ``progress(done, total)`` is called after each stage.
     """
+    total = len(steps) + 2
+
+    def tick(k: int) -> None:
+        if progress is not None:
+            progress(k, total)
     tan_max = math.tan(math.asin(min(max_damping_ratio, 0.99)))
     floor = 1e-4 * omega_hi
     lo = max(omega_lo, floor)
     s0 = system_at(0.0)
     und = undamped_eigenvalues(s0, 0.0, 1.3 * omega_hi, seed=seed, rtol=1e-5, refine=False)
     n_eval = und.n_factorisations
+    tick(1)
     clusters = []
     for c in np.unique(und.cluster):
         idx = np.flatnonzero(und.cluster == c)
         clusters.append((und.omega[idx].astype(complex), und.vectors[:, idx]))
     system = s0
-    for t in steps:
+    for i, t in enumerate(steps):
         system = system_at(t)
         clusters = _newton_clusters(system, clusters)
         if clusters is None:
             log.debug("continuation: no convergence at t = %g", t)
             return None
+        tick(2 + i)
     lam = np.concatenate([c[0] for c in clusters]) if clusters else np.zeros(0, complex)
     # distinct: two starting values must not have met one eigenvalue
     if lam.size > 1:
@@ -1026,6 +1036,7 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
         log.debug("continuation: an eigenvalue on the region's boundary")
         return None
     n_eval += n_ph + sum(8 * 5 for _ in clusters)
+    tick(total)
     inside = (lam.real >= lo_c) & (lam.real < hi_c) & (lam.imag <= tan_c * lam.real) & (lam.imag >= y0)
     if int(np.count_nonzero(inside)) != k:
         log.debug("continuation: %d eigenvalues found, %d counted", np.count_nonzero(inside), k)
@@ -1053,7 +1064,8 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
 
 def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *,
                         damped: bool, max_damping_ratio: float = 0.5,
-                        seed: int = 0) -> EigenResult:
+                        seed: int = 0,
+                        progress: Callable[[int, int], None] | None = None) -> EigenResult:
     """All eigenvalues of ``G`` with ``omega_lo <= Re omega < omega_hi``.
 
     Parameters
@@ -1072,6 +1084,8 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
         Largest damping ratio searched for (damped models only).
     seed : int
         Seed of Beyn's random probing matrix (no effect beyond rounding).
+    progress : callable, optional
+        ``progress(done, total)`` after each cell (the total grows when cells split).
 
     Returns
     -------
@@ -1223,6 +1237,8 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
                 continue
             pending.pop(0)
             done.append((cell, k, lam, vecs))
+            if progress is not None:
+                progress(len(done), len(done) + len(pending))
         done.sort(key=lambda ck: ck[0].x0)
         for (c0, *_), (c1, *_) in zip(done[:-1], done[1:]):
             if c0.x1 > c1.x0 + 1e-12 * (c1.x1 - c1.x0):
