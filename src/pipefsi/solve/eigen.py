@@ -77,6 +77,7 @@ _RANK_GAP = 1e-2                      # singular-value ratio that calls for a st
 _CLUSTER_TOL = 1e-3                   # approximations this close (x cell width) refine together
 _MAX_ROUNDS = 8                       # re-layouts of cells whose refinement failed
 _REFINE_ABOVE = 1e-15                 # residual above which a damped eigenpair is refined
+_RESIDUAL_OK = 1e-10                  # largest residual the fast paths may return
 
 
 def _wrap(x: float) -> float:
@@ -681,6 +682,10 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
         ok = refined is not None and all(
             np.all((lam.real >= a - 1e-9 * b) & (lam.real <= b * (1 + 1e-9)))
             for (lam, _), (a, b, _) in zip(refined, clusters))
+        if ok:
+            r = _residuals(system, np.concatenate([lam.real for lam, _ in refined]) + 0j,
+                           np.concatenate([X for _, X in refined], axis=1))
+            ok = bool(np.all(r <= _RESIDUAL_OK))
         n_eval += 40 * len(start)
         if not ok:   # bisect to rounding instead
             done, n_b = _ww_bisect(system, [(a, b, 0, k) for a, b, k in clusters], 1e-13)
@@ -1049,6 +1054,9 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
             out_c.append(gi)
     lam = np.array(out_l, dtype=complex)
     out_r = list(_residuals(system, lam, np.array(out_x).T)) if lam.size else []
+    if out_r and max(out_r) > _RESIDUAL_OK:
+        log.debug("continuation: residual %.2e", max(out_r))
+        return None
     keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)
                           & (lam.imag <= tan_max * lam.real * (1 + 1e-12))) if lam.size \
         else np.zeros(0, dtype=int)

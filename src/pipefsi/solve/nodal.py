@@ -569,7 +569,7 @@ class NodalSystem:
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         return self.to_sparse(self._flat(omega))
 
-    def matrices_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-3):
+    def matrices_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-5):
         """``K`` and ``dK/domega`` (Cauchy integral on 4 points at ``rel_radius |omega|``)
         as sparse matrices at several frequencies, in one evaluation."""
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
@@ -605,12 +605,12 @@ class NodalSystem:
     def derivative(self, omega: complex, radius: float | None = None) -> sp.csc_matrix:
         """``dK/domega`` at one frequency by the Cauchy integral on a small circle.
 
-        Four points at ``radius`` (default ``1e-3 |omega|``): the trapezoid
+        Four points at ``radius`` (default ``1e-5 |omega|``): the trapezoid
         rule is exact to ``(radius / R)^4``, ``R`` the distance to the
         nearest pole of ``K``, and rounding enters as ``eps |K| / radius``
         (a central difference with a tiny step would amplify it).
         """
-        r = 1e-3 * abs(omega) if radius is None else radius
+        r = 1e-5 * abs(omega) if radius is None else radius
         e = np.exp(0.5j * np.pi * np.arange(4))
         Ms = self.matrices(omega + r * e)
         return sum(M * np.conj(ek) for M, ek in zip(Ms, e)) / (4 * r)
@@ -817,18 +817,21 @@ def _side_nodes(model: Model, orifice: Orifice) -> list[str]:
 
 def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.ndarray,
                    q1: np.ndarray, length: float, s: np.ndarray) -> np.ndarray:
-    """Local states at distances ``s`` inside a segment from its end unknowns.
+    """Local states at distances ``s`` inside a segment from its end displacements.
 
-    The boundary-value problem on ``[0, s]`` and ``[s, l]`` with the end
-    unknowns given: ``q(s) = -(K22^A + K11^B)^-1 (K21^A q0 + K12^B q1)`` and
-    ``g(s) = K21^A q0 + K22^A q(s)``, both stiffnesses by
-    :func:`~pipefsi.elements.stiffness.segment_stiffness` (stable at any
-    length; singular only at the segment's own clamped resonances).
+    The segment is cut at the points ``s`` and into pieces with
+    ``|lambda| h <= 3`` (no piece has a clamped-end resonance), and the
+    displacements of all cuts solve the chain of the pieces' end
+    stiffnesses, ``K21 q_{j-1} + (K22 + K11') q_j + K12' q_{j+1} = 0``, by
+    an LU with partial pivoting: singular only at a clamped-end resonance
+    of the whole segment (a sub-segment's resonance, where its own
+    stiffness has a pole, does no harm).  Forces follow from the piece on
+    each point's left (on its right for the segment's start).
 
     Parameters
     ----------
     q0, q1 : (n, 7) complex
-        Local end unknowns at the segment's start and end.
+        Local end displacements at the segment's start and end.
     length : float
         Segment length [m].
     s : (k,) float
@@ -839,35 +842,64 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
     (n, k, 14) complex
         Local states.
     """
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     n = omega.shape[0]
-    s = np.asarray(s, dtype=float)
+    s = np.clip(np.asarray(s, dtype=float), 0.0, length)
     out = np.zeros((n, s.shape[0], N_STATE), dtype=complex)
+    if n == 0 or s.size == 0:
+        return out
+    # cuts: the ends, the points, and equal pieces no longer than h_max in between
+    key = id(system.model.element(element).section)
+    wmax = max(float(np.max(np.abs(omega))), 1e-300)
+    kmax = max(system._kmax[key], float(max_wavenumber(system._props[key],
+                                                         np.array([wmax + 0j]))[0]))
+    h_max = MAX_PIECE_KL / max(kmax, 1e-300)
     eps = 1e-12 * max(length, 1e-300)
-    inner = np.flatnonzero((s > eps) & (s < length - eps))
-    at0 = np.flatnonzero(s <= eps)
-    at1 = np.flatnonzero(s >= length - eps)
+    pts = np.unique(np.concatenate([[0.0, length], s]))
+    pts = pts[np.concatenate([[True], np.diff(pts) > eps])]
+    pts[-1] = length
+    cuts = [0.0]
+    for a, b in zip(pts[:-1], pts[1:]):
+        m = max(1, int(math.ceil((b - a) / h_max - 1e-9)))
+        cuts += list(a + (b - a) * np.arange(1, m + 1) / m)
+    cuts = np.array(cuts)
+    cuts[-1] = length
+    h = np.diff(cuts)
+    hu, hi = np.unique(np.round(h / eps) * eps, return_inverse=True)
+    Kp, _ = system.element_stiffness(element, omega, hu)        # (n, u, 14, 14), pole-free
+    Kp = Kp[:, hi]                                               # (n, J, 14, 14)
+    J = h.size
+    n7 = N_END
+    Q = np.zeros((n, J + 1, n7), dtype=complex)                  # displacements at the cuts
+    Q[:, 0], Q[:, J] = q0, q1
+    if J > 1:
+        size = n7 * (J - 1)
+        A = np.zeros((n, size, size), dtype=complex)
+        rhs = np.zeros((n, size), dtype=complex)
+        for j in range(1, J):                                    # junction j between pieces j-1, j
+            r = slice(n7 * (j - 1), n7 * j)
+            A[:, r, r] = Kp[:, j - 1, n7:, n7:] + Kp[:, j, :n7, :n7]
+            if j > 1:
+                A[:, r, n7 * (j - 2):n7 * (j - 1)] = Kp[:, j - 1, n7:, :n7]
+            else:
+                rhs[:, r] -= np.einsum("nij,nj->ni", Kp[:, 0, n7:, :n7], q0)
+            if j < J - 1:
+                A[:, r, n7 * j:n7 * (j + 1)] = Kp[:, j, :n7, n7:]
+            else:
+                rhs[:, r] -= np.einsum("nij,nj->ni", Kp[:, J - 1, :n7, n7:], q1)
+        Q[:, 1:J] = np.linalg.solve(A, rhs[..., None])[..., 0].reshape(n, J - 1, n7)
+    # generalised forces at the cuts: g(x_j) from the piece on the left, g(0) from the first
+    G = np.empty_like(Q)
+    G[:, 1:] = np.einsum("njab,njb->nja", Kp[:, :, n7:, :n7], Q[:, :-1]) \
+        + np.einsum("njab,njb->nja", Kp[:, :, n7:, n7:], Q[:, 1:])
+    G[:, 0] = -(np.einsum("nab,nb->na", Kp[:, 0, :n7, :n7], Q[:, 0])
+                + np.einsum("nab,nb->na", Kp[:, 0, :n7, n7:], Q[:, 1]))
+    idx = np.searchsorted(cuts, s - 0.5 * eps)
+    idx = np.clip(idx, 0, J)
     qd = list(END_DISPLACEMENTS)
     gd = list(END_FORCES)
-    if at0.size or at1.size:
-        K, _ = system.element_stiffness(element, omega, np.array([length]))
-        fe = K[:, 0] @ np.concatenate([q0, q1], axis=1)[:, :, None]
-        fe = fe[:, :, 0]
-        for j in at0:
-            out[:, j, qd] = q0
-            out[:, j, gd] = -fe[:, :N_END] * END_FORCE_SIGN
-        for j in at1:
-            out[:, j, qd] = q1
-            out[:, j, gd] = fe[:, N_END:] * END_FORCE_SIGN
-    if inner.size:
-        KA, _ = system.element_stiffness(element, omega, s[inner])
-        KB, _ = system.element_stiffness(element, omega, length - s[inner])
-        n7 = N_END
-        pivot = KA[..., n7:, n7:] + KB[..., :n7, :n7]
-        rhs = KA[..., n7:, :n7] @ q0[:, None, :, None] + KB[..., :n7, n7:] @ q1[:, None, :, None]
-        qs = -np.linalg.solve(pivot, rhs)
-        gs = KA[..., n7:, :n7] @ q0[:, None, :, None] + KA[..., n7:, n7:] @ qs
-        out[:, inner[:, None], np.array(qd)[None, :]] = qs[..., 0]
-        out[:, inner[:, None], np.array(gd)[None, :]] = gs[..., 0] * END_FORCE_SIGN
+    out[:, :, qd] = Q[:, idx]
+    out[:, :, gd] = G[:, idx] * END_FORCE_SIGN
     return out
 
 
