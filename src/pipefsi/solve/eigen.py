@@ -1,5 +1,12 @@
 """Complete natural frequencies of the node system: counted, then computed.
 
+Three paths (docs/solver.md sec. 4): undamped models by Wittrick-Williams
+counts and Newton (:func:`undamped_eigenvalues`); damped models by
+continuation from the conservative model, certified by the argument
+principle on the searched region's boundary (:func:`damped_by_continuation`);
+and, where that cannot be certified, the cell algorithm described below
+(:func:`eigenvalues_in_band`).
+
 The function whose zeros are the natural frequencies is the entire
 ``det G(omega)`` of the station-level system; it equals
 ``det K(omega) * prod_e D_e(omega)`` up to a constant, ``K`` the node-level
