@@ -99,3 +99,31 @@ def test_damping_scaled_is_conservative_at_zero_and_identity_at_one():
         b = [m.toarray() for m in s2.matrices(w)]
         for x, y in zip(a, b):
             np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-14 * np.abs(x).max())
+
+
+def _clamped_line(split: bool):
+    fl = pf.Fluid(870.0, 1.4e9)
+    steel = pf.Material(7850.0, 2.07e11, 0.3)
+    tube = pf.Section(0.0165, steel, wall_thickness=0.0012)
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+             pf.Node("B", (0, 0, 2.0), fixed="all", fluid="closed")]
+    if not split:
+        return pf.Model(fl, nodes, [pf.Pipe("P", "A", "B", tube)])
+    nodes.insert(1, pf.Node("M", (0, 0, 1.0)))
+    return pf.Model(fl, nodes, [pf.Pipe("P1", "A", "M", tube), pf.Pipe("P2", "M", "B", tube)])
+
+
+def test_modes_at_rest_on_every_node_are_found(caplog):
+    # A clamped line split at its middle: the antisymmetric torsion and axial
+    # modes have the middle node at rest, so the nodes alone do not see them
+    # (the count does: Wittrick-Williams includes each element's clamped
+    # resonances).  The solver must retry with interior nodes and give the
+    # same spectrum as the unsplit line (rtol 1e-9: the same exact problem).
+    whole = pf.natural_frequencies(_clamped_line(False), f_max=2500.0)
+    with caplog.at_level("DEBUG", logger="pipefsi.solve.eigen"):
+        split = pf.natural_frequencies(_clamped_line(True), f_max=2500.0)
+    assert any("not certified" in r.getMessage() for r in caplog.records)
+    assert "torsion" in set(whole.kind.values)
+    assert whole.sizes["mode"] == split.sizes["mode"] > 10
+    np.testing.assert_allclose(split.omega.values, whole.omega.values, rtol=1e-9)
+    assert list(split.kind.values) == list(whole.kind.values)

@@ -17,7 +17,7 @@ from .model import Model, Pipe
 from .modal import ENERGY_KINDS, MODE_KIND_NAMES, interpolate, kinetic_energies
 from .quantities import evaluate, quantity_units
 from .results import frf_dataset, modes_dataset, shapes_dataset
-from .solve.eigen import damped_by_continuation, eigenvalues_in_band
+from .solve.eigen import damped_by_continuation, eigenvalues_in_band, undamped_eigenvalues
 from .solve.frf import iter_states
 from .solve.nodal import NodalSystem, parse_location
 from .variants import damping_scaled
@@ -53,10 +53,42 @@ def is_damped(model: Model) -> bool:
     return False
 
 
-def _system_for(model: Model, omega_max: float, damped: bool, max_damping_ratio: float) -> NodalSystem:
+def _system_for(model: Model, omega_max: float, damped: bool, max_damping_ratio: float,
+                interior: bool = True) -> NodalSystem:
     # contour cells reach |omega| up to about 1.2 omega_max (+ their height)
     reach = omega_max * (1.3 + (math.tan(math.asin(min(max_damping_ratio, 0.99))) if damped else 0.1))
-    return NodalSystem(model, reach, interior=True)
+    return NodalSystem(model, reach, interior=interior)
+
+
+def _solve_modes(model: Model, omega_lo: float, omega_hi: float, damped: bool,
+                 max_damping_ratio: float, seed: int, progress):
+    """Eigenvalues by the fastest path that can be certified.
+
+    First on the nodes alone (the smallest system, and the best conditioned
+    where stiff elements meet soft supports): Wittrick-Williams and Newton,
+    or the continuation for damped models.  A mode at rest on every node is
+    invisible there, and shows as a count that no eigenvector explains: then
+    again with a node inside every element, and for damped models finally
+    the cell algorithm.  Returns ``(system, EigenResult)``.
+    """
+    for interior in (False, True):
+        system = _system_for(model, omega_hi, damped, max_damping_ratio, interior=interior)
+        if damped:
+            reach = system.omega_max
+
+            def system_at(t, system=system, interior=interior):
+                return system if t == 1.0 else NodalSystem(damping_scaled(model, t), reach,
+                                                           interior=interior)
+            res = damped_by_continuation(system_at, omega_lo, omega_hi,
+                                         max_damping_ratio=max_damping_ratio, seed=seed,
+                                         progress=progress)
+        else:
+            res = undamped_eigenvalues(system, omega_lo, omega_hi, seed=seed, fallback=interior)
+        if res is not None:
+            return system, res
+    res = eigenvalues_in_band(system, omega_lo, omega_hi, damped=damped,
+                              max_damping_ratio=max_damping_ratio, seed=seed, progress=progress)
+    return system, res
 
 
 def _normalise(system: NodalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,20 +158,8 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
         raise ModelError(f"f_min must satisfy 0 <= f_min < f_max, got f_min={f_min}, f_max={f_max}")
     damped = is_damped(model)
     wmax = 2 * math.pi * f_max
-    system = _system_for(model, wmax, damped, max_damping_ratio)
-    res = None
-    if damped:
-        # follow the conservative model's modes; the cell algorithm if that fails
-        reach = system.omega_max
-        res = damped_by_continuation(
-            lambda t: system if t == 1.0 else NodalSystem(damping_scaled(model, t), reach,
-                                                          interior=True),
-            2 * math.pi * f_min, wmax, max_damping_ratio=max_damping_ratio, seed=seed,
-            progress=progress)
-    if res is None:
-        res = eigenvalues_in_band(system, 2 * math.pi * f_min, wmax, damped=damped,
-                                  max_damping_ratio=max_damping_ratio, seed=seed,
-                                  progress=progress)
+    system, res = _solve_modes(model, 2 * math.pi * f_min, wmax, damped, max_damping_ratio, seed,
+                               progress)
     if res.residual.size and res.residual.max() > 1e-8:
         bad = np.argmax(res.residual)
         raise SolverError(f"eigenpair at {res.omega[bad].real / (2 * math.pi):.6g} Hz has residual "
@@ -280,6 +300,19 @@ def excitation_and_responses(excite: str, respond: str | Sequence[str], what: st
     return responses, units, dof
 
 
+def _response_elements(model: Model, responses: Sequence[str]) -> set[str]:
+    """Elements whose stations the responses read: those at a response node
+    (reactions, flows), the element of a point along one."""
+    out: set[str] = set()
+    for r in responses:
+        name, s, _ = parse_location(r)
+        if s is None:
+            out |= {el.name for el in model.elements if name in (el.start, el.end)}
+        else:
+            out.add(name)
+    return out
+
+
 def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: str,
                        respond: str | Sequence[str], *,
                        progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
@@ -315,10 +348,12 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
     omega = 2 * np.pi * f
     system = NodalSystem(model, float(omega.max()) if omega.size else 1.0, stations="ends")
     system.rhs(omega[:1] if omega[0] > 0 else omega[-1:], excite)  # validate early
-    # chunk by chunk: memory is bounded by a chunk's states, not by len(f)
+    # chunk by chunk: memory is bounded by a chunk's states, not by len(f);
+    # only the elements the responses need
+    needed = _response_elements(model, responses)
     out = {r: np.empty(omega.shape, dtype=complex) for r in responses}
     for idx, x in iter_states(system, omega, lambda w: system.rhs(w, excite), progress=progress):
-        states = system.station_states(x, omega[idx], excite)
+        states = system.station_states(x, omega[idx], excite, elements=needed)
         for r in responses:
             out[r][idx] = evaluate(system, states, omega[idx], r, excitation=excite)
     return frf_dataset(f=f, responses=out, units=units, excite=excite,

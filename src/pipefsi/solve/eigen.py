@@ -631,7 +631,8 @@ def _ww_counts(system: NodalSystem, omegas: np.ndarray) -> np.ndarray:
 
 
 def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, *,
-                         seed: int = 0, rtol: float = 1e-7, refine: bool = True) -> EigenResult:
+                         seed: int = 0, rtol: float = 1e-7, refine: bool = True,
+                         fallback: bool = True) -> EigenResult | None:
     """All natural frequencies of an undamped model in ``[omega_lo, omega_hi)``.
 
     The Wittrick-Williams algorithm: the number of natural frequencies below
@@ -663,6 +664,10 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     refine : bool
         Converge the eigenvalues (else: bracket midpoints and approximate
         eigenvectors, as starting values for :func:`damped_by_continuation`).
+    fallback : bool
+        Where Newton cannot be certified, bisect to rounding (else return
+        None: on a system without interior nodes that is how a mode at rest
+        on every node shows).
     """
     if not (0 <= omega_lo < omega_hi):
         raise SolverError(f"invalid band [{omega_lo}, {omega_hi}]")
@@ -694,6 +699,9 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
                            np.concatenate([X for _, X in refined], axis=1))
             ok = bool(np.all(r <= _RESIDUAL_OK))
         n_eval += 40 * len(start)
+        if not ok and not fallback:
+            log.debug("Wittrick-Williams: Newton not certified")
+            return None
         if not ok:   # bisect to rounding instead
             done, n_b = _ww_bisect(system, [(a, b, 0, k) for a, b, k in clusters], 1e-13)
             n_eval += n_b
@@ -890,7 +898,7 @@ def _matrix_residual(system: NodalSystem, z: complex, x: np.ndarray) -> float:
 
 
 def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8,
-                     tol: float = 1e-13, floor_tol: float = 1e-10,
+                     tol: float = 1e-13, floor_tol: float = 1e-8,
                      max_step: float = 0.1, real: bool = False) -> list | None:
     """Residual inverse iteration with the projected pencil on many clusters at once.
 

@@ -70,7 +70,7 @@ def iter_states(system: NodalSystem, omega: np.ndarray,
         idx = np.arange(a, min(n, a + step))
         w = omega[idx]
         b = np.asarray(rhs(w), dtype=complex)
-        f = system.factorise(w)
+        f = system.factorise(w, logdet=False)
         x = f.solve(b)
         res = f.residual(x, b)
         for i in np.flatnonzero(~(res <= _RESIDUAL_TOL)):

@@ -496,28 +496,46 @@ class NodalSystem:
             off += bs[i] * bs[j]
         self._flat_size = off
         us = self.unknown_scale
+        bs_arr = np.array(bs)
+        pair_off = np.full((self.n_blocks, self.n_blocks), -1, dtype=np.int64)
+        for (i, j), o in self._pair_off.items():
+            pair_off[i, j] = o
+        # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local nonzeros (i, j):
+        # per rotation the (a, b, t) triples with Q[a, i] Q[b, j] != 0, then all its segments
         tgt, src, val = [], [], []
+        segs_by_rot: dict[int, list[int]] = {}
+        for k, sg in enumerate(self._segments):
+            segs_by_rot.setdefault(sg.rot, []).append(k)
+        for rot, ks in segs_by_rot.items():
+            Q = self._rot[rot]
+            aa, bb, tt, ww = [], [], [], []
+            for t, (i, j) in enumerate(zip(_NZ_ROWS, _NZ_COLS)):
+                ai = np.flatnonzero(Q[:, i])
+                bj = np.flatnonzero(Q[:, j])
+                A, B = np.meshgrid(ai, bj, indexing="ij")
+                aa.append(A.ravel())
+                bb.append(B.ravel())
+                tt.append(np.full(A.size, t))
+                ww.append((Q[A, i] * Q[B, j]).ravel())
+            aa, bb, tt, ww = map(np.concatenate, (aa, bb, tt, ww))
+            dofs = np.array([self._segments[k].dofs for k in ks])          # (m, 14)
+            ga, gb = dofs[:, aa], dofs[:, bb]                              # (m, q)
+            live = (ga >= 0) & (gb >= 0)
+            kk = np.broadcast_to(np.array(ks)[:, None], ga.shape)[live]
+            ga, gb = ga[live], gb[live]
+            t_ = np.broadcast_to(tt, live.shape)[live]
+            w_ = np.broadcast_to(ww, live.shape)[live]
+            br, bc = self.block_of[ga], self.block_of[gb]
+            tgt.append(pair_off[br, bc] + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
+            src.append(kk * _NNZ + t_)
+            val.append(w_ * us[ga] * us[gb] / self.force_scale)
+        tgt = list(np.concatenate(tgt)) if tgt else []
+        src = list(np.concatenate(src)) if src else []
+        val = list(np.concatenate(val)) if val else []
 
         def target(r: int, c: int) -> int:
             br, bc = int(self.block_of[r]), int(self.block_of[c])
             return self._pair_off[(br, bc)] + self._pos_in_block[r] * bs[bc] + self._pos_in_block[c]
-        for k, sg in enumerate(self._segments):
-            Q = self._rot[sg.rot]                       # (14, 14) local -> global
-            # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the nonzeros (i, j)
-            for t, (i, j) in enumerate(zip(_NZ_ROWS, _NZ_COLS)):
-                a_idx = np.flatnonzero(Q[:, i])
-                b_idx = np.flatnonzero(Q[:, j])
-                for a in a_idx:
-                    ga = sg.dofs[a]
-                    if ga < 0:
-                        continue
-                    for b in b_idx:
-                        gb = sg.dofs[b]
-                        if gb < 0:
-                            continue
-                        tgt.append(target(ga, gb))
-                        src.append(k * _NNZ + t)
-                        val.append(Q[a, i] * Q[b, j] * us[ga] * us[gb] / self.force_scale)
         n_seg = len(self._segments)
         for t, (r, c) in enumerate(zip(self._pt_rows, self._pt_cols)):
             tgt.append(target(r, c))
@@ -615,19 +633,21 @@ class NodalSystem:
         Ms = self.matrices(omega + r * e)
         return sum(M * np.conj(ek) for M, ek in zip(Ms, e)) / (4 * r)
 
-    def factorise(self, omega: np.ndarray, *, inertia: bool = False) -> "Factorisation":
+    def factorise(self, omega: np.ndarray, *, inertia: bool = False,
+                  logdet: bool = True) -> "Factorisation":
         """Factorise the scaled ``K`` at every frequency (block elimination).
 
         With ``inertia`` (real frequencies, undamped model) the factorisation
         also counts the natural frequencies below each ``omega``
-        (:attr:`Factorisation.count`, Wittrick-Williams).
+        (:attr:`Factorisation.count`, Wittrick-Williams); without ``logdet``
+        (a forced response) the determinant is not formed.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         if inertia:
             A, ld, J0 = self.blocks(omega, count=True)
         else:
             (A, ld), J0 = self.blocks(omega), None
-        return Factorisation(self, omega, A, ld, inertia=inertia, clamped=J0)
+        return Factorisation(self, omega, A, ld, inertia=inertia, clamped=J0, logdet=logdet)
 
     # ------------------------------------------------- excitation, states
     def rhs(self, omega: np.ndarray, location: str) -> np.ndarray:
@@ -686,7 +706,8 @@ class NodalSystem:
         return out
 
     def station_states(self, x: np.ndarray, omega: np.ndarray,
-                       excitation: str | None = None) -> np.ndarray:
+                       excitation: str | None = None,
+                       elements: set[str] | None = None) -> np.ndarray:
         """Physical global states at every station from scaled solutions.
 
         Parameters
@@ -695,7 +716,10 @@ class NodalSystem:
             Scaled solutions (modes or responses), one per frequency.
         omega : (n,) complex
         excitation : str, optional
-            The excitation (``NODE:p`` prescribes 1 Pa at an open end).
+            The excitation (``NODE:p`` prescribes 1 Pa at an open end, a load
+            enters the force through an orifice at its node).
+        elements : set of str, optional
+            Only the stations of these elements (the others are left 0).
 
         Returns
         -------
@@ -709,13 +733,16 @@ class NodalSystem:
             name, _, dof = parse_location(excitation)
             prescribed = name if dof == "p" else None
         out = np.zeros((n, self.n_stations, N_STATE), dtype=complex)
+        if elements is not None and any(isinstance(self.model.element(e), Orifice)
+                                        for e in elements):
+            elements = None              # the force through an orifice needs its neighbours
         for el in self.model.elements:
             m = self.meshes[el.name]
-            if m.kind == "line":
+            if m.kind == "line" and (elements is None or el.name in elements):
                 s = np.linspace(0.0, m.length, m.pieces + 1)
                 out[:, m.first_station:m.last_station + 1] = self._line_states(x, omega, el, s)
         for el in self.model.elements:
-            if isinstance(el, Orifice):
+            if isinstance(el, Orifice) and elements is None:
                 self._orifice_states(out, x, omega, el, prescribed, excitation)
         return out
 
@@ -733,8 +760,10 @@ class NodalSystem:
                 continue
             q0 = self._values(x, np.concatenate([d0[:6], [z0]])) @ Qe   # local: Qe^T q per row
             q1 = self._values(x, np.concatenate([d1[:6], [z1]])) @ Qe
-            Sl = states_between(self, el.name, omega, q0, q1, b - a,
-                                np.clip(s[sel] - a, 0.0, b - a))
+            ss = np.clip(s[sel] - a, 0.0, b - a)
+            ends = (ss <= 1e-12 * L) | (ss >= (b - a) - 1e-12 * L)
+            Sl = (end_states(self, el.name, omega, q0, q1, b - a, ss) if np.all(ends)
+                  else states_between(self, el.name, omega, q0, q1, b - a, ss))
             out[:, sel] = Sl @ Q.T
         return out
 
@@ -813,6 +842,26 @@ def _side_nodes(model: Model, orifice: Orifice) -> list[str]:
                 seen.add(b)
                 todo.append(b)
     return sorted(seen)
+
+
+def end_states(system: NodalSystem, element: str, omega: np.ndarray, q0: np.ndarray,
+               q1: np.ndarray, length: float, s: np.ndarray) -> np.ndarray:
+    """Local states at a segment's ends (``s`` each 0 or ``length``) from its
+    end displacements, the forces by the segment's end stiffness -- the
+    relation the node system solved."""
+    omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+    K, _ = system.element_stiffness(element, omega, np.array([length]))
+    fe = np.einsum("nij,nj->ni", K[:, 0], np.concatenate([q0, q1], axis=1))
+    out = np.zeros((omega.shape[0], np.size(s), N_STATE), dtype=complex)
+    qd, gd = list(END_DISPLACEMENTS), list(END_FORCES)
+    for j, sj in enumerate(np.atleast_1d(s)):
+        if sj <= 0.5 * length:
+            out[:, j, qd] = q0
+            out[:, j, gd] = -fe[:, :N_END] * END_FORCE_SIGN
+        else:
+            out[:, j, qd] = q1
+            out[:, j, gd] = fe[:, N_END:] * END_FORCE_SIGN
+    return out
 
 
 def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.ndarray,
@@ -942,7 +991,8 @@ class Factorisation:
     """
 
     def __init__(self, system: NodalSystem, omega: np.ndarray, A: dict, logd: np.ndarray, *,
-                 inertia: bool = False, clamped: np.ndarray | None = None) -> None:
+                 inertia: bool = False, clamped: np.ndarray | None = None,
+                 logdet: bool = True) -> None:
         self.system = system
         self.omega = omega
         self._A = A
@@ -963,8 +1013,9 @@ class Factorisation:
                     raise AssertionError("block without diagonal")
                 if inertia:
                     neg += negative_count(App)
-                sign, la = np.linalg.slogdet(App)
-                ld = ld + la + 1j * np.angle(sign)
+                if logdet:
+                    sign, la = np.linalg.slogdet(App)
+                    ld = ld + la + 1j * np.angle(sign)
                 inv = _safe_inv(App)
                 if nbrs:
                     R = np.concatenate([row[j] for j in nbrs], axis=2)
