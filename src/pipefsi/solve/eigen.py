@@ -154,8 +154,15 @@ class _Sampler:
         for z, ld in zip(zs, f.logdet):
             self._phase[complex(z)] = float(ld.imag)
         X = f.solve(self.V) if solve else None
-        if X is not None and not np.all(np.isfinite(X)):
-            raise _NearEigenvalue(complex(zs[np.argmax(~np.all(np.isfinite(X), axis=(1, 2)))]))
+        if X is not None:
+            # a pivot block next to a sub-network's resonance spoils the block
+            # elimination: those points are solved again with pivoting
+            res = f.residual(X, np.broadcast_to(self.V, X.shape))
+            for i in np.flatnonzero(~(res <= 1e-11)):
+                Xi = self.solve_at(complex(zs[i]), self.V)
+                if Xi is None:
+                    raise _NearEigenvalue(complex(zs[i]))
+                X[i] = Xi
         return f.logdet, X
 
     def solve_at(self, z: complex, B: np.ndarray) -> np.ndarray | None:
@@ -856,17 +863,26 @@ def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = Tru
     return lams[order], X
 
 
-def _refine_cluster(system: NodalSystem, lam: np.ndarray, X: np.ndarray):
+def _refine_cluster(system: NodalSystem, lam: np.ndarray, X: np.ndarray, gap: float = np.inf):
     """Newton steps of the nonlinear Rayleigh functional on a cluster of complex
     eigenvalues whose residual is above rounding (a contour-integral
-    eigenvalue can be left ~1e-11 off where a neighbour is close); kept
-    where they lower the residuals.  A pair already at rounding is not
-    touched: with a large stiffness contrast the functional itself carries
-    rounding of order ``eps * contrast``."""
+    eigenvalue can be left off where a neighbour, or an element resonance,
+    is close); kept where they lower the residuals and stay closer to the
+    cluster than a third of ``gap``, the distance to the nearest other
+    eigenvalue (so the refined value is the cell's own).  A pair already at
+    rounding is not touched: with a large stiffness contrast the functional
+    itself carries rounding of order ``eps * contrast``."""
     r_old = max(_matrix_residual(system, z, x) for z, x in zip(lam, X.T))
     if r_old <= _REFINE_ABOVE:
         return lam, X
-    lam2, X2 = _rayleigh(system, complex(np.mean(lam)), X, real=False)
+    res = _newton_clusters(system, [(np.asarray(lam, dtype=complex), X)], iterations=8,
+                           max_step=min(0.1, gap / (3 * max(abs(np.mean(lam)), 1e-300))))
+    if res is None:
+        lam2, X2 = _rayleigh(system, complex(np.mean(lam)), X, real=False)
+    else:
+        lam2, X2 = res[0]
+    if np.max(np.abs(lam2 - np.mean(lam))) > gap / 3:
+        return lam, X
     r_new = max(_matrix_residual(system, z, x) for z, x in zip(lam2, X2.T))
     return (lam2, X2) if r_new <= r_old else (lam, X)
 
@@ -1016,13 +1032,22 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
         idx = np.flatnonzero(und.cluster == c)
         clusters.append((und.omega[idx].astype(complex), und.vectors[:, idx]))
     system = s0
-    for i, t in enumerate(steps):
-        system = system_at(t)
-        clusters = _newton_clusters(system, clusters)
-        if clusters is None:
-            log.debug("continuation: no convergence at t = %g", t)
-            return None
-        tick(2 + i)
+    t_done, todo, halvings = 0.0, list(steps), 0
+    while todo:
+        t = todo[0]
+        trial = _newton_clusters(system_at(t), clusters)
+        if trial is None:
+            # a step too long for Newton: halve it (at most 12 times in all)
+            halvings += 1
+            if halvings > 12:
+                log.debug("continuation: no convergence at t = %g", t)
+                return None
+            todo.insert(0, 0.5 * (t_done + t))
+            continue
+        clusters, t_done = trial, todo.pop(0)
+        system = system_at(t_done)
+        if t_done in steps:
+            tick(2 + list(steps).index(t_done))
     lam = np.concatenate([c[0] for c in clusters]) if clusters else np.zeros(0, complex)
     # distinct: two starting values must not have met one eigenvalue
     if lam.size > 1:
@@ -1306,12 +1331,15 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
             pending += [make_cell(c.x0, mid), make_cell(mid, c.x1)]
         pending.sort(key=lambda c: c.x0)
     out_l, out_x, out_r, out_c = [], [], [], []
+    every = np.concatenate([lam for lam, _ in found]) if found else np.zeros(0, complex)
     for gi, (lam, X) in enumerate(found):
         X = _polish_vectors(s, lam, X)
         if s.real:
             lam = lam.real.astype(complex)  # conservative model: eigenvalues are real
         else:
-            lam, X = _refine_cluster(s.system, lam, X)
+            rest = np.array([z for z in every if np.min(np.abs(z - lam)) > 1e-12 * abs(z)])
+            gap = float(np.min(np.abs(rest - np.mean(lam)))) if rest.size else np.inf
+            lam, X = _refine_cluster(s.system, lam, X, gap)
         for j in range(lam.shape[0]):
             out_l.append(lam[j])
             out_x.append(X[:, j])
