@@ -549,13 +549,14 @@ class NodalSystem:
                                 for gi in range(len(self._lengths))]
 
     def _flat(self, omega: np.ndarray, count: bool = False, logdet: bool = False):
-        """The flat block storage of the scaled ``K`` ``(n, flat)`` (and ``sum log D``, counts)."""
+        """The flat block storage of the scaled ``K``, ``(flat, n)`` (frequencies last:
+        the sparse map then runs over contiguous rows), and ``sum log D``, counts."""
         vals, ld, J0 = self._segment_values(omega, count=count)
         if self._pt_rows.size:
             c = self._pt_coef
             w = omega[:, None]
             vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
-        flat = np.ascontiguousarray((self._scatter @ vals.T).T)
+        flat = self._scatter @ np.ascontiguousarray(vals.T)
         return (flat, ld, J0) if logdet else flat
 
     def blocks(self, omega: np.ndarray, count: bool = False):
@@ -577,7 +578,7 @@ class NodalSystem:
         bs = [u.size for u in self.block_unknowns]
         A = {}
         for (i, j), off in self._pair_off.items():
-            A[(i, j)] = flat[:, off:off + bs[i] * bs[j]].reshape(n, bs[i], bs[j])
+            A[(i, j)] = np.moveaxis(flat[off:off + bs[i] * bs[j]].reshape(bs[i], bs[j], n), -1, 0)
         if count:
             return A, ld, J0
         return A, ld
@@ -585,7 +586,7 @@ class NodalSystem:
     def matrices(self, omega: np.ndarray) -> list[sp.csc_matrix]:
         """Scaled ``K`` as sparse matrices at several frequencies (one evaluation)."""
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-        return self.to_sparse(self._flat(omega))
+        return self.to_sparse(self._flat(omega).T)
 
     def matrices_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-5):
         """``K`` and ``dK/domega`` (Cauchy integral on 4 points at ``rel_radius |omega|``)
@@ -594,7 +595,7 @@ class NodalSystem:
         e = np.exp(0.5j * np.pi * np.arange(4))
         r = rel_radius * np.abs(omega)
         pts = np.concatenate([omega[:, None], omega[:, None] + r[:, None] * e], axis=1)
-        flat = self._flat(pts.ravel()).reshape(omega.shape[0], 5, -1)
+        flat = self._flat(pts.ravel()).T.reshape(omega.shape[0], 5, -1)
         dflat = np.einsum("nqf,q->nf", flat[:, 1:], np.conj(e)) / (4 * r[:, None])
         return self.to_sparse(flat[:, 0]), self.to_sparse(dflat)
 
