@@ -390,7 +390,7 @@ def test_chunking_order_and_progress(monkeypatch):
         return np.stack([new.rhs(w, "T:fy"), new.rhs(w, "B:q")], axis=2)
     full = frf.solve_states(new, omega, rhs)
     assert frf.chunk_size(new) >= omega.size           # one chunk by default
-    monkeypatch.setattr(frf, "_CHUNK_BYTES", frf._CHUNK_BYTES // 400)
+    monkeypatch.setattr(frf, "_CHUNK_BYTES", frf._CHUNK_BYTES // 1600)
     step = frf.chunk_size(new)
     assert 1 <= step < 16
     calls = []

@@ -638,7 +638,7 @@ def _ww_counts(system: NodalSystem, omegas: np.ndarray) -> np.ndarray:
 
 
 def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, *,
-                         seed: int = 0, rtol: float = 1e-7, refine: bool = True,
+                         seed: int = 0, rtol: float = 1e-4, refine: bool = True,
                          fallback: bool = True) -> EigenResult | None:
     """All natural frequencies of an undamped model in ``[omega_lo, omega_hi)``.
 
@@ -1024,7 +1024,7 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
     floor = 1e-4 * omega_hi
     lo = max(omega_lo, floor)
     s0 = system_at(0.0)
-    und = undamped_eigenvalues(s0, 0.0, 1.3 * omega_hi, seed=seed, rtol=1e-5, refine=False)
+    und = undamped_eigenvalues(s0, 0.0, 1.3 * omega_hi, seed=seed, rtol=1e-4, refine=False)
     n_eval = und.n_factorisations
     tick(1)
     clusters = []

@@ -22,7 +22,7 @@ from .nodal import NodalSystem
 __all__ = ["iter_states", "solve_states", "log_determinant", "chunk_size"]
 
 #: memory budget of one chunk's factorisation [bytes]
-_CHUNK_BYTES = 64 * 2 ** 20
+_CHUNK_BYTES = 256 * 2 ** 20
 #: residual above which a frequency is solved again with pivoting
 _RESIDUAL_TOL = 1e-11
 

@@ -243,10 +243,12 @@ class NodalSystem:
     def _set_scales(self) -> None:
         lines = [m for m in self.meshes.values() if m.kind == "line"]
         # the scales of the station-level system (pieces with |lambda| h <= 3)
-        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
         hs = []
-        for m in lines:
-            k = float(max_wavenumber(m.props, wmax)[0])
+        for el in self.model.elements:
+            m = self.meshes[el.name]
+            if m.kind != "line":
+                continue
+            k = self._kmax[id(el.section)]
             hs.append(m.length / max(1, int(math.ceil(k * m.length / MAX_PIECE_KL))))
         h = float(np.median(hs))
         EI = float(np.median([abs(m.props.EI) for m in lines]))
@@ -275,22 +277,27 @@ class NodalSystem:
         self._block_names: list[str] = []
         sc = self.scale
 
+        block_index: dict[str, int] = {}
+
         def new(block: str, name: str, scale: float) -> int:
             if block not in blocks:
                 blocks[block] = []
+                block_index[block] = len(self._block_names)
                 self._block_names.append(block)
             i = len(block_of)
             blocks[block].append(i)
-            block_of.append(self._block_names.index(block))
+            block_of.append(block_index[block])
             scales.append(scale)
             self.unknown_names.append(name)
             return i
         struct: dict[str, np.ndarray] = {}
+        group_fixed: dict[str, set] = {}
+        for nd in model.nodes:
+            group_fixed.setdefault(self._groups[nd.name], set()).update(self.fixed[nd.name])
         for nd in model.nodes:
             g = self._groups[nd.name]
             if g not in struct:
-                fixed_g = set().union(*[self.fixed[m.name] for m in model.nodes
-                                        if self._groups[m.name] == g])
+                fixed_g = group_fixed[g]
                 struct[g] = np.array([-1 if dof in fixed_g else new(g, f"{g}:{dof}", sc[i])
                                       for i, dof in enumerate(NODE_DOFS)])
         #: per node: its 6 structural unknowns (-1 where restrained) and its pressure (-1 if open)
@@ -503,28 +510,28 @@ class NodalSystem:
         # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local nonzeros (i, j):
         # per rotation the (a, b, t) triples with Q[a, i] Q[b, j] != 0, then all its segments
         tgt, src, val = [], [], []
-        segs_by_rot: dict[int, list[int]] = {}
-        for k, sg in enumerate(self._segments):
-            segs_by_rot.setdefault(sg.rot, []).append(k)
-        for rot, ks in segs_by_rot.items():
-            Q = self._rot[rot]
-            aa, bb, tt, ww = [], [], [], []
+        if self._segments:
+            # candidate (a, b) of each local nonzero (i, j) from the block pattern of
+            # the end rotation (3x3 on u and theta, 1 on zeta); weights Q[a,i] Q[b,j]
+            grp = np.array([0, 0, 0, 1, 1, 1, 2] * 2) + np.repeat([0, 3], 7)
+            members = [np.flatnonzero(grp == g) for g in range(6)]
+            aa, bb, tt = [], [], []
             for t, (i, j) in enumerate(zip(_NZ_ROWS, _NZ_COLS)):
-                ai = np.flatnonzero(Q[:, i])
-                bj = np.flatnonzero(Q[:, j])
-                A, B = np.meshgrid(ai, bj, indexing="ij")
+                A, B = np.meshgrid(members[grp[i]], members[grp[j]], indexing="ij")
                 aa.append(A.ravel())
                 bb.append(B.ravel())
                 tt.append(np.full(A.size, t))
-                ww.append((Q[A, i] * Q[B, j]).ravel())
-            aa, bb, tt, ww = map(np.concatenate, (aa, bb, tt, ww))
-            dofs = np.array([self._segments[k].dofs for k in ks])          # (m, 14)
-            ga, gb = dofs[:, aa], dofs[:, bb]                              # (m, q)
-            live = (ga >= 0) & (gb >= 0)
-            kk = np.broadcast_to(np.array(ks)[:, None], ga.shape)[live]
-            ga, gb = ga[live], gb[live]
+            aa, bb, tt = map(np.concatenate, (aa, bb, tt))
+            ii, jj = _NZ_ROWS[tt], _NZ_COLS[tt]
+            rot = np.array([sg.rot for sg in self._segments])
+            Qs = self._rot[rot]                                            # (m, 14, 14)
+            ww = Qs[:, aa, ii] * Qs[:, bb, jj]                             # (m, q)
+            dofs = np.array([sg.dofs for sg in self._segments])            # (m, 14)
+            ga, gb = dofs[:, aa], dofs[:, bb]
+            live = (ga >= 0) & (gb >= 0) & (ww != 0)
+            kk = np.broadcast_to(np.arange(len(self._segments))[:, None], ga.shape)[live]
+            ga, gb, w_ = ga[live], gb[live], ww[live]
             t_ = np.broadcast_to(tt, live.shape)[live]
-            w_ = np.broadcast_to(ww, live.shape)[live]
             br, bc = self.block_of[ga], self.block_of[gb]
             tgt.append(pair_off[br, bc] + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
             src.append(kk * _NNZ + t_)
@@ -954,22 +961,28 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
 
 
 def _elimination_order(n_blocks: int, pairs: set) -> list[int]:
-    """Minimum-degree order of the block graph (leaves of a tree first)."""
+    """Minimum-degree order of the block graph (leaves of a tree first; ties by index)."""
+    import heapq
     adj = [set() for _ in range(n_blocks)]
     for i, j in pairs:
         if i != j:
             adj[i].add(j)
             adj[j].add(i)
-    alive = set(range(n_blocks))
+    heap = [(len(adj[b]), b) for b in range(n_blocks)]
+    heapq.heapify(heap)
+    alive = [True] * n_blocks
     order = []
-    while alive:
-        p = min(alive, key=lambda b: (len(adj[b]), b))
+    while heap:
+        d, p = heapq.heappop(heap)
+        if not alive[p] or d != len(adj[p]):
+            continue                      # stale entry
         order.append(p)
+        alive[p] = False
         nb = adj[p]
         for a in nb:
             adj[a] |= nb - {a}
             adj[a].discard(p)
-        alive.discard(p)
+            heapq.heappush(heap, (len(adj[a]), a))
         adj[p] = set()
     return order
 
