@@ -149,9 +149,17 @@ def test_half_power_bandwidth_matches_damping_ratio():
     fn = math.sqrt(k / M) / (2 * math.pi)
     f = np.linspace(0.9 * fn, 1.1 * fn, 20001)
     v = np.abs(pf.frequency_response(model, f, "B:fy", "B:vy")["B:vy"].values)
-    half = v >= v.max() / math.sqrt(2)
-    bw = f[half][-1] - f[half][0]
-    assert bw == pytest.approx(2 * zeta * fn, rel=1e-3)  # grid step 1e-5 fn, ~0.5 % of bw
+    level = v.max() / math.sqrt(2)
+    i0, i1 = np.flatnonzero(v >= level)[[0, -1]]
+    # the half-power crossings, linearly interpolated between grid points (the
+    # grid step is 1e-3 of the bandwidth; |v| is smooth there, so the
+    # interpolation error is ~1e-6 of it and the tolerance is the physics'
+    # and the solver's, not the grid's: measured 1.8e-6, from the node system's
+    # rounding with this 1e9 stiffness contrast, docs/solver.md sec. 7)
+    lo = f[i0 - 1] + (level - v[i0 - 1]) / (v[i0] - v[i0 - 1]) * (f[i0] - f[i0 - 1])
+    hi = f[i1] + (v[i1] - level) / (v[i1] - v[i1 + 1]) * (f[i1 + 1] - f[i1])
+    bw = hi - lo
+    assert bw == pytest.approx(2 * zeta * fn, rel=1e-5)
 
 
 def test_uniform_loss_factor_scales_every_fsi_eigenvalue():

@@ -709,8 +709,12 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
         if not ok and not fallback:
             log.debug("Wittrick-Williams: Newton not certified")
             return None
-        if not ok:   # bisect to rounding instead
-            done, n_b = _ww_bisect(system, [(a, b, 0, k) for a, b, k in clusters], 1e-13)
+        if not ok:   # bisect to rounding instead (from the counts at the cluster ends)
+            ends = np.array([x for a, b, _ in clusters for x in (a, b)])
+            ce = _ww_counts(system, ends).astype(np.int64)
+            n_eval += ends.size
+            done, n_b = _ww_bisect(system, [(a, b, int(ce[2 * i]), int(ce[2 * i + 1]))
+                                            for i, (a, b, _) in enumerate(clusters)], 1e-13)
             n_eval += n_b
             clusters = _ww_clusters(done)
             refined = []
