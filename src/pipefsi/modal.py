@@ -75,6 +75,7 @@ def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray)
     E = np.zeros((n, len(ENERGY_KINDS)))
     w2 = np.abs(omega) ** 2 / 4.0
     model = system.model
+    cache: dict[tuple, np.ndarray] = {}
     for mesh in system.meshes.values():
         if mesh.kind != "line":
             continue
@@ -83,8 +84,11 @@ def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray)
         Q = mesh.Q
         # local states at the start of every piece: (n, pieces, 14)
         Sl0 = states[:, mesh.first_station:mesh.last_station, :] @ Q
-        for x, wgt in zip(_GX, _GW):
-            T = field_matrix(p, omega, 0.5 * h * (x + 1.0))          # equal pieces: one T
+        for q, (x, wgt) in enumerate(zip(_GX, _GW)):
+            key = (id(p), h, q)          # elements of one section and piece length share T
+            if key not in cache:
+                cache[key] = field_matrix(p, omega, 0.5 * h * (x + 1.0))
+            T = cache[key]
             S = np.einsum("nij,npj->npi", T, Sl0)
             uz = S[..., 2]
             wl = uz + S[..., 13] / p.Af
