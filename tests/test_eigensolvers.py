@@ -127,3 +127,20 @@ def test_modes_at_rest_on_every_node_are_found(caplog):
     assert whole.sizes["mode"] == split.sizes["mode"] > 10
     np.testing.assert_allclose(split.omega.values, whole.omega.values, rtol=1e-9)
     assert list(split.kind.values) == list(whole.kind.values)
+
+
+@pytest.mark.parametrize("name", ["system1.toml", "tee.toml", "hose_accumulator.toml"])
+def test_system_with_values_equals_a_fresh_one(name):
+    # the continuation re-uses the system's structure for each damping step:
+    # the matrices must be those of a system built from the variant (same
+    # arithmetic: rtol 1e-14)
+    from pipefsi.solve.nodal import NodalSystem
+    model = pf.io.load(EXAMPLES / name)
+    base = NodalSystem(model, 2000.0, interior=True)
+    w = np.array([60.0 + 4j, 700.0 - 3j])
+    for t in (0.0, 0.4):
+        variant = damping_scaled(model, t)
+        a = [m.toarray() for m in base.with_values(variant).matrices(w)]
+        b = [m.toarray() for m in NodalSystem(variant, 2000.0, interior=True).matrices(w)]
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-14 * np.abs(y).max())

@@ -77,8 +77,13 @@ def _solve_modes(model: Model, omega_lo: float, omega_hi: float, damped: bool,
             reach = system.omega_max
 
             def system_at(t, system=system, interior=interior):
-                return system if t == 1.0 else NodalSystem(damping_scaled(model, t), reach,
-                                                           interior=interior)
+                if t == 1.0:
+                    return system
+                variant = damping_scaled(model, t)
+                try:
+                    return system.with_values(variant)
+                except ValueError:
+                    return NodalSystem(variant, reach, interior=interior)
             res = damped_by_continuation(system_at, omega_lo, omega_hi,
                                          max_damping_ratio=max_damping_ratio, seed=seed,
                                          progress=progress)

@@ -983,7 +983,9 @@ def _region_count(system: NodalSystem, lo: float, hi: float, y0: float, tan_max:
                complex(lo, y0)]
     segs = []
     for a, b in zip(corners[:-1], corners[1:]):
-        # long edges in pieces no longer than a tenth of the band (16 nodes each)
+        # long edges in pieces no longer than a tenth of the band (16 nodes each;
+        # the bisection adds points wherever the phase turns faster; a third of
+        # the band was measured to alias -- System 1 to 1 kHz counted 39 of 46)
         n = max(1, int(math.ceil(abs(b - a) / (0.1 * (hi - lo)))))
         pts = [a + (b - a) * i / n for i in range(n + 1)]
         segs += list(zip(pts[:-1], pts[1:]))

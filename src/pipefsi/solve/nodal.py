@@ -207,6 +207,43 @@ class NodalSystem:
         self._build_scatter()
         self._order = _elimination_order(self.n_blocks, self._pairs)
 
+    def with_values(self, model: Model) -> "NodalSystem":
+        """The same system for a model that differs from this one only in values
+        that keep its structure (the eigensolver's continuation in the
+        dissipation): unknowns, layout, scales and the assembly map are
+        shared, the section properties and point terms are those of ``model``.
+
+        Raises ``ValueError`` if the structure differs.
+        """
+        import copy
+        import dataclasses
+        new = copy.copy(self)
+        new.model = model
+        old_els, new_els = self.model.elements, model.elements
+        if [e.name for e in old_els] != [e.name for e in new_els]:
+            raise ValueError("with_values: the models have different elements")
+        key_map: dict[int, int] = {}
+        new._props, new._kmax = {}, {}
+        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
+        for eo, en in zip(old_els, new_els):
+            if isinstance(eo, Pipe):
+                ko, kn = id(eo.section), id(en.section)
+                if key_map.setdefault(ko, kn) != kn:
+                    raise ValueError("with_values: sections are shared differently")
+                if kn not in new._props:
+                    new._props[kn] = line_properties(en.section, model.fluid)
+                    new._kmax[kn] = float(max_wavenumber(new._props[kn], wmax)[0])
+        new._group_keys = [key_map[k] for k in self._group_keys]
+        new.meshes = {name: (dataclasses.replace(m, props=new._props[key_map[id(eo.section)]])
+                             if m.kind == "line" else m)
+                      for (name, m), eo in zip(self.meshes.items(), old_els)}
+        rows, cols = self._pt_rows, self._pt_cols
+        new._pairs = set(self._pairs)
+        new._build_points()
+        if not (np.array_equal(rows, new._pt_rows) and np.array_equal(cols, new._pt_cols)):
+            raise ValueError("with_values: the point components differ in structure")
+        return new
+
     # ------------------------------------------------------------ layout
     def _layout_stations(self, stations: str) -> None:
         if stations not in ("pieces", "ends"):
@@ -408,7 +445,7 @@ class NodalSystem:
             for i, dof in enumerate(NODE_DOFS):
                 k = nd.springs.get(dof, 0.0)
                 c = nd.dampers.get(dof, 0.0)
-                if k or c:
+                if dof in nd.springs or dof in nd.dampers:   # pattern independent of values
                     add(dofs[i], dofs[i], k, 1j * c)
             if nd.total_mass:
                 for i in range(3):
