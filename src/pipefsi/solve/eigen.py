@@ -734,6 +734,11 @@ def undamped_eigenvalues(system: NodalSystem, omega_lo: float, omega_hi: float, 
     lam = np.array(out_l, dtype=complex)
     keep = np.flatnonzero((lam.real >= omega_lo) & (lam.real < omega_hi)) if lam.size \
         else np.zeros(0, dtype=int)
+    return _result(system, lam, out_x, out_r, out_c, keep, counts, n_eval)
+
+
+def _result(system: NodalSystem, lam, out_x, out_r, out_c, keep, counts, n_eval) -> EigenResult:
+    """The :class:`EigenResult` of the eigenpairs ``keep`` of those collected."""
     n = system.size
     return EigenResult(
         omega=lam[keep],
@@ -1107,13 +1112,7 @@ def damped_by_continuation(system_at: Callable[[float], NodalSystem], omega_lo: 
                           & (lam.imag <= tan_max * lam.real * (1 + 1e-12))) if lam.size \
         else np.zeros(0, dtype=int)
     keep = keep[np.argsort(lam.real[keep], kind="stable")]
-    n = system.size
-    return EigenResult(
-        omega=lam[keep],
-        vectors=np.array(out_x).T[:, keep] if keep.size else np.zeros((n, 0), complex),
-        residual=np.array(out_r)[keep] if keep.size else np.zeros(0),
-        cluster=np.array(out_c)[keep] if keep.size else np.zeros(0, int),
-        counts=[(lo_c, hi_c, k)], n_factorisations=n_eval)
+    return _result(system, lam, out_x, out_r, out_c, keep, [(lo_c, hi_c, k)], n_eval)
 
 
 def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *,
