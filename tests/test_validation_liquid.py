@@ -2,9 +2,9 @@
 
 Sources (each test names its own):
 
-* PHYSICS.md (/work/shared/PHYSICS.md) sec. 3.3 (4-equation axial model),
+* PHYSICS.md sec. 3.3 (4-equation axial model),
   sec. 5 (accumulator, orifice, node rules), sec. 8 (closed-form checks);
-* VALIDATION.md (/work/shared/VALIDATION.md) sec. 1 (code_aster FDLL200),
+* VALIDATION.md sec. 1 (code_aster FDLL200),
   sec. 2 (Delft Hydraulics benchmark "Problem A", Tijsseling 1996/2003),
   sec. 5 (closed forms: accumulator on a column, rigid-pipe networks);
 * the closed-form oracles of tests/oracles/closed_forms.py (complete root

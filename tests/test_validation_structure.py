@@ -3,9 +3,9 @@ tip masses, the beam-vs-shell reference of code_aster and static limits.
 
 Every test names its source in the docstring; the sources are
 
-* PHYSICS.md (/work/shared/PHYSICS.md) sec. 3.1-3.2 (field equations) and
+* PHYSICS.md sec. 3.1-3.2 (field equations) and
   sec. 8 (closed-form checks);
-* VALIDATION.md (/work/shared/VALIDATION.md) sec. 3 (Thomson, Theory of
+* VALIDATION.md sec. 3 (Thomson, Theory of
   Vibration with Applications, App. D) and sec. 4 (code_aster validation
   manual V2.02.153, shell reference of a thin straight pipe);
 * the closed-form oracles of tests/oracles/closed_forms.py (written from the

@@ -1,7 +1,7 @@
 """Tests of the closed-form oracles in closed_forms.py.
 
 Each oracle is checked against (a) the numbers quoted in
-/work/shared/VALIDATION.md or PHYSICS.md, (b) limiting cases, and (c) for the
+VALIDATION.md or PHYSICS.md, (b) limiting cases, and (c) for the
 transcendental problems, an independent brute-force discretisation written
 here (finite elements of the 1-D wave equation / Euler beam) that shares no
 code with the oracle.  Tolerances are justified next to each assertion.

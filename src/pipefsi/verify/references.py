@@ -1,6 +1,6 @@
 """Independent reference values for ``pipefsi verify`` and the test suite.
 
-Written from /work/shared/PHYSICS.md (sec. 3, 8) and /work/shared/VALIDATION.md
+Written from PHYSICS.md (sec. 3, 8) and VALIDATION.md
 only; it shares no code with the solver: this module imports nothing from
 pipefsi (tests/test_verify.py checks that), only numpy and mpmath.  The test
 oracles ``tests/oracles/closed_forms.py`` re-export it, so the test suite and
