@@ -182,12 +182,8 @@ class _Sampler:
         self.evaluate(todo, solve=False)
         return [self._phase[z] for z in zs]
 
-    def edge(self, z0: complex, z1: complex, strict: bool = False) -> _EdgeData:
-        """Phase change and Beyn moments along the segment z0 -> z1 (cached)."""
-        return self.edges([(z0, z1)], strict)[0]
-
     def edges(self, segs: list[tuple[complex, complex]], strict: bool = False) -> list[_EdgeData]:
-        """:meth:`edge` for many segments at once (cached).
+        """Phase change and Beyn moments along each segment ``z0 -> z1`` (cached).
 
         The Gauss-Legendre nodes of every new segment are evaluated in one
         batch, and the bisection of intervals whose phase step is too large
@@ -807,26 +803,25 @@ def _null_spaces(system: NodalSystem, clusters: list, rng: np.random.Generator) 
     return out
 
 
-def _null_space(system: NodalSystem, lam: float, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Orthonormal basis ``(size, k)`` of the null space of ``K(lam)`` (inverse iteration)."""
+def _pencil_step(K0, dK, X: np.ndarray):
+    """One step of residual inverse iteration with the projected pencil.
+
+    ``Xn = orth(K0^-1 dK X)`` (sparse LU with pivoting), then the
+    eigenpairs of ``Xn^T K0 Xn + mu Xn^T dK Xn`` (Newton on the nonlinear
+    Rayleigh functional of the symmetric ``K``).  Returns ``(mu, Xn Y)``,
+    None where the step fails; raises ``RuntimeError`` where ``K0`` is
+    exactly singular (the shift is an eigenvalue).
+    """
     import scipy.sparse.linalg as spl
-    M = system.matrix(complex(lam))
-    lu = None
-    for step in (0.0, 4e-16, 4e-15, 4e-14):
-        try:
-            lu = spl.splu(system.matrix(complex(lam * (1 + step))) if step else M)
-            break
-        except RuntimeError:
-            continue
-    if lu is None:
-        raise SolverError(f"no factorisation next to the eigenvalue {lam / (2 * math.pi):.6g} Hz")
-    X = rng.standard_normal((system.size, k + 2))
-    for _ in range(3):
-        X = lu.solve(X.astype(complex))
-        X = np.linalg.qr(X)[0]
-    # the k directions that K(lam) annihilates best
-    _, _, Vh = np.linalg.svd(M @ X)
-    return np.linalg.qr(X @ Vh.conj().T[:, -k:])[0]
+    Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
+    if not np.all(np.isfinite(Xn)):
+        return None
+    Xn = np.linalg.qr(Xn)[0]
+    try:
+        mu, Y = np.linalg.eig(np.linalg.solve(Xn.T @ (dK @ Xn), -(Xn.T @ (K0 @ Xn))))
+    except np.linalg.LinAlgError:
+        return None
+    return mu, Xn @ Y
 
 
 def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = True):
@@ -839,34 +834,23 @@ def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = Tru
     Returns the refined eigenvalues and the rotated, normalised basis.  A
     step larger than ``1e-6 |lam|`` is not a correction and is not taken.
     """
-    import scipy.sparse.linalg as spl
     lam0 = complex(lam)
     lams = np.full(X.shape[1], lam0)
-    Y = np.eye(X.shape[1])
     for _ in range(2):
-        K0 = system.matrix(complex(lam))
-        dK = system.derivative(complex(lam))
+        Ks, dKs = system.matrices_and_derivatives(np.array([complex(lam)]))
         try:
-            Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
+            step = _pencil_step(Ks[0], dKs[0], X)
         except RuntimeError:
             break
-        if not np.all(np.isfinite(Xn)):
+        if step is None:
             break
-        Xn = np.linalg.qr(Xn)[0]
-        A = Xn.T @ (K0 @ Xn)
-        B = Xn.T @ (dK @ Xn)
-        try:
-            mu, Y = np.linalg.eig(np.linalg.solve(B, -A))
-        except np.linalg.LinAlgError:
-            break
+        mu, Xn = step
         if real:
             mu = mu.real
         if np.any(np.abs(lam + mu - lam0) > 1e-6 * abs(lam0)):
             break
         X, lams = Xn, lam + mu
         lam = complex(np.mean(lams))
-        X = X @ Y
-        Y = np.eye(X.shape[1])
     order = np.argsort(lams.real)
     X = X[:, order] / np.linalg.norm(X[:, order], axis=0)
     return lams[order], X
@@ -935,7 +919,6 @@ def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8
     ill-conditioned eigenvalue stops the steps from shrinking -- below
     ``floor_tol |lam|`` after all iterations.
     """
-    import scipy.sparse.linalg as spl
     cl = [(np.asarray(lam, dtype=complex), X) for lam, X in clusters]
     active = list(range(len(cl)))
     last = np.zeros(len(cl))
@@ -946,26 +929,21 @@ def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8
         Ks, dKs = system.matrices_and_derivatives(centres)
         still = []
         for j, i in enumerate(active):
-            K0, dK = Ks[j], dKs[j]
             lam, X = cl[i]
             try:
-                Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
+                step = _pencil_step(Ks[j], dKs[j], X)
             except RuntimeError:      # exactly at the eigenvalue: converged
                 continue
-            if not np.all(np.isfinite(Xn)):
+            if step is None:
                 return None
-            Xn = np.linalg.qr(Xn)[0]
-            try:
-                mu, Y = np.linalg.eig(np.linalg.solve(Xn.T @ (dK @ Xn), -(Xn.T @ (K0 @ Xn))))
-            except np.linalg.LinAlgError:
-                return None
+            mu, Xn = step
             c = centres[j]
             if real:
                 mu, c = mu.real + 0j, complex(c.real)
             if np.any(np.abs(mu) > max_step * abs(c)):
                 return None
             order = np.argsort((c + mu).real)
-            Xn = Xn @ Y[:, order]
+            Xn = Xn[:, order]
             new = c + mu[order]
             # the change of the cluster's eigenvalues (a cluster that damping
             # splits keeps its members apart from the centre)
@@ -1360,10 +1338,5 @@ def eigenvalues_in_band(system: NodalSystem, omega_lo: float, omega_hi: float, *
         idx = keep[np.argsort(lam.real[keep], kind="stable")]
     else:
         idx = np.zeros(0, dtype=int)
-    n = system.size
-    return EigenResult(
-        omega=lam[idx],
-        vectors=np.array(out_x).T[:, idx] if idx.size else np.zeros((n, 0), complex),
-        residual=np.array(out_r)[idx] if idx.size else np.zeros(0),
-        cluster=np.array(out_c)[idx] if idx.size else np.zeros(0, int),
-        counts=[(c.x0, c.x1, k) for c, k, _, _ in done], n_factorisations=s.n_lu)
+    return _result(system, lam, out_x, out_r, out_c, idx,
+                   [(c.x0, c.x1, k) for c, k, _, _ in done], s.n_lu)

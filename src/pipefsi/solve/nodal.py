@@ -633,8 +633,15 @@ class NodalSystem:
         return self.to_sparse(self._flat(omega).T)
 
     def matrices_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-5):
-        """``K`` and ``dK/domega`` (Cauchy integral on 4 points at ``rel_radius |omega|``)
-        as sparse matrices at several frequencies, in one evaluation."""
+        """``K`` and ``dK/domega`` as sparse matrices at several frequencies, in one evaluation.
+
+        The derivative is the Cauchy integral on 4 points at ``rel_radius |omega|``:
+        the trapezoid rule is exact to ``(radius / R)^4``, ``R`` the distance to
+        the nearest pole of ``K`` (an element resonance; the small default radius
+        keeps clear of one next to an eigenvalue), and rounding enters as
+        ``eps |K| / radius`` (a central difference with a tiny step would
+        amplify it).
+        """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         e = np.exp(0.5j * np.pi * np.arange(4))
         r = rel_radius * np.abs(omega)
@@ -664,19 +671,6 @@ class NodalSystem:
     def matrix(self, omega: complex) -> sp.csc_matrix:
         """Scaled ``K(omega)`` as a sparse matrix (one frequency)."""
         return self.matrices(np.array([omega]))[0]
-
-    def derivative(self, omega: complex, radius: float | None = None) -> sp.csc_matrix:
-        """``dK/domega`` at one frequency by the Cauchy integral on a small circle.
-
-        Four points at ``radius`` (default ``1e-5 |omega|``): the trapezoid
-        rule is exact to ``(radius / R)^4``, ``R`` the distance to the
-        nearest pole of ``K``, and rounding enters as ``eps |K| / radius``
-        (a central difference with a tiny step would amplify it).
-        """
-        r = 1e-5 * abs(omega) if radius is None else radius
-        e = np.exp(0.5j * np.pi * np.arange(4))
-        Ms = self.matrices(omega + r * e)
-        return sum(M * np.conj(ek) for M, ek in zip(Ms, e)) / (4 * r)
 
     def factorise(self, omega: np.ndarray, *, inertia: bool = False,
                   logdet: bool = True) -> "Factorisation":
