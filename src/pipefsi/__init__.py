@@ -12,7 +12,7 @@ or :func:`frequency_response`.  Frequencies are in Hz, everything else SI.
 # Model`` and ``from pipefsi import *`` work as before; so does ``pf.analysis``
 # and any other submodule, which are imported on first attribute access too.
 
-import importlib as _importlib
+from . import _lazy
 TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (start-up)
 
 __version__ = "0.1.0"
@@ -28,8 +28,6 @@ _LAZY = {
     "transient": ".timedomain",
     "calibrate": ".studies", "sensitivities": ".studies", "sweep": ".studies",
 }
-#: submodules that are part of the public API (pf.io.load, pf.plot.frf, pf.studies)
-_SUBMODULES = ("io", "plot", "studies")
 
 __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
@@ -50,22 +48,4 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from .timedomain import transient
 
 
-def __getattr__(name: str):
-    """Import a public name (or a submodule) on first access and cache it."""
-    if name in _LAZY:
-        value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
-    elif not name.startswith("__"):
-        try:   # pf.io, pf.plot, pf.studies, and pf.analysis & co. as before
-            value = _importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy.attach(__name__, globals(), _LAZY, __all__, submodules=True)

@@ -11,7 +11,7 @@
   (:func:`frf_peaks` turns a measured FRF into them).
 """
 
-import importlib as _importlib
+from .. import _lazy
 TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (start-up)
 
 # Imported on first use (PEP 562): ``pipefsi.studies.cli`` (and so the
@@ -37,13 +37,4 @@ if TYPE_CHECKING:
     from .tracking import mac, mac_vectors, track
 
 
-def __getattr__(name: str):
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy.attach(__name__, globals(), _LAZY, __all__)
