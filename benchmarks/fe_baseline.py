@@ -5,7 +5,7 @@ Timoshenko beam elements (plus the liquid column) at a fixed number of
 elements per metre and solve the dense generalised eigenproblem; for more
 digits, Richardson-extrapolate two meshes.  The finite elements are those of
 the independent test oracle ``tests/oracles/fe_frame.py`` (Hamilton's
-principle, PHYSICS.md sec. 10; consistent mass, reduced-integration shear),
+principle; consistent mass, reduced-integration shear),
 which takes one number of subdivisions for all elements.  To mesh at a
 given density whatever the element lengths, every model element is first
 cut at free intermediate nodes every :data:`BASE` metres (straight, so the

@@ -1144,7 +1144,7 @@ class Report:
             L.append(f"| {label(x['case'])} | {x['nfreq']} | {x['time']:.3g} | "
                      f"{x['time'] / (x['elements'] * x['nfreq']) * 1e6:.3g} |")
         L.append("\n### Naive baselines\n")
-        L.append("`benchmarks/naive.py`, written from PHYSICS.md: `A(ω)` typed in from the field "
+        L.append("`benchmarks/naive.py`, written from the field equations (docs/solver.md sec. 2): `A(ω)` typed in from the field "
                  "equations, `scipy.linalg.expm(A L)` field matrices, a Python loop over "
                  "frequencies. **TMM**: the seed's transfer-matrix method (product of field and "
                  "point matrices, the far end's 7 conditions, a 7×7 dense solve). **Dense**: the "
