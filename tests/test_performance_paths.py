@@ -450,9 +450,9 @@ def _held_bytes(f):
     return sum(seen.values())
 
 
-def test_chunk_size_bounds_memory():
+def test_factorisation_chunk_size_bounds_memory():
     sysm = NodalSystem(_ladder(), 2 * np.pi * 1000.0, stations="ends")
-    step = frf.chunk_size(sysm)
+    step = frf.factorisation_chunk_size(sysm)
     assert 1 <= step < 256                    # the budget binds for this model
     w = 2 * np.pi * np.linspace(5.0, 1000.0, 6)
     tracemalloc.start()
@@ -469,7 +469,32 @@ def test_chunk_size_bounds_memory():
     assert step * peak / w.size <= 2 * frf._CHUNK_BYTES
     # a model 4 times smaller gets a proportionally bigger chunk
     small = NodalSystem(_ladder(15), 2 * np.pi * 1000.0, stations="ends")
-    assert frf.chunk_size(small) >= min(256, 3 * step)
+    assert frf.factorisation_chunk_size(small) >= min(256, 3 * step)
+
+
+def test_forced_response_chunks_bound_memory(monkeypatch):
+    """The compiled path holds a chunk's source values, right-hand sides and
+    solutions (the factors live in a work buffer of one frequency): its
+    transient memory stays within twice the budget plus the output and the
+    two work buffers of one frequency (factors and the unfactorised copy for
+    the residual, 16 bytes per entry of the flat storage), whatever the
+    number of frequencies."""
+    sysm = NodalSystem(_ladder(), 2 * np.pi * 1000.0, stations="ends")
+    monkeypatch.setattr(frf, "_CHUNK_BYTES", 2 ** 20)
+    step = frf.chunk_size(sysm)
+    w = 2 * np.pi * np.linspace(5.0, 1000.0, 5 * step + 3)
+    out_bytes = 16 * w.size * sysm.size
+    frf.solve_states(sysm, w[:2], lambda ww: sysm.rhs(ww, "L3:fy"))  # plan, compiled code
+    tracemalloc.start()
+    try:
+        x = frf.solve_states(sysm, w, lambda ww: sysm.rhs(ww, "L3:fy"))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert x.shape == (w.size, sysm.size) and np.all(np.isfinite(x))
+    assert 1 <= step < w.size
+    work = 2 * 16 * sysm.elimination_plan.flat_size
+    assert peak <= 2 * frf._CHUNK_BYTES + out_bytes + work
 
 
 # ----------------------------------------------------------------- one path, fallback, errors

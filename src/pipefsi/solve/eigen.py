@@ -146,24 +146,29 @@ class _Sampler:
         zs = np.atleast_1d(np.asarray(zs, dtype=complex))
         if zs.size == 0:
             return np.zeros(0, complex), None
-        f = self.system.factorise(zs)
+        from .kernel import solve_chunk
+        system = self.system
+        vals, ld_seg = system.source_values(zs, logdet=True)
+        ell = self.V.shape[1] if solve else 0
+        B = np.broadcast_to(self.V[None, :, :ell], (zs.shape[0], system.size, ell))
+        X, res, ld = solve_chunk(system.elimination_plan, vals, B, logdet=True)
+        logdet = ld + ld_seg
         self.n_lu += zs.shape[0]
-        bad = ~np.isfinite(f.logdet)
+        bad = ~np.isfinite(logdet)
         if np.any(bad):
             raise _NearEigenvalue(complex(zs[np.argmax(bad)]))
-        for z, ld in zip(zs, f.logdet):
+        for z, ld in zip(zs, logdet):
             self._phase[complex(z)] = float(ld.imag)
-        X = f.solve(self.V) if solve else None
-        if X is not None:
-            # a pivot block next to a sub-network's resonance spoils the block
-            # elimination: those points are solved again with pivoting
-            res = f.residual(X, np.broadcast_to(self.V, X.shape))
-            for i in np.flatnonzero(~(res <= 1e-11)):
-                Xi = self.solve_at(complex(zs[i]), self.V)
-                if Xi is None:
-                    raise _NearEigenvalue(complex(zs[i]))
-                X[i] = Xi
-        return f.logdet, X
+        if not solve:
+            return logdet, None
+        # a pivot block next to a sub-network's resonance spoils the block
+        # elimination: those points are solved again with pivoting
+        for i in np.flatnonzero(~(res <= 1e-11)):
+            Xi = self.solve_at(complex(zs[i]), self.V)
+            if Xi is None:
+                raise _NearEigenvalue(complex(zs[i]))
+            X[i] = Xi
+        return logdet, X
 
     def solve_at(self, z: complex, B: np.ndarray) -> np.ndarray | None:
         """``K(z)^-1 B`` at one point by a sparse LU with partial pivoting (at an

@@ -19,7 +19,8 @@ import scipy.sparse.linalg as spl
 from ..errors import SolverError
 from .nodal import NodalSystem
 
-__all__ = ["iter_states", "solve_states", "log_determinant", "chunk_size"]
+__all__ = ["iter_states", "solve_states", "log_determinant", "chunk_size",
+           "factorisation_chunk_size"]
 
 #: memory budget of one chunk's factorisation [bytes]
 _CHUNK_BYTES = 256 * 2 ** 20
@@ -27,8 +28,9 @@ _CHUNK_BYTES = 256 * 2 ** 20
 _RESIDUAL_TOL = 1e-11
 
 
-def chunk_size(system: NodalSystem) -> int:
-    """Frequencies per chunk so that a chunk's factorisation stays within budget."""
+def factorisation_chunk_size(system: NodalSystem) -> int:
+    """Frequencies per chunk of a NumPy :class:`~pipefsi.solve.nodal.Factorisation`
+    (it keeps every pivot of the chunk) within :data:`_CHUNK_BYTES`."""
     per = 0
     bs = [u.size for u in system.block_unknowns]
     deg = np.zeros(system.n_blocks)
@@ -40,11 +42,25 @@ def chunk_size(system: NodalSystem) -> int:
     return int(np.clip(_CHUNK_BYTES // max(per, 1), 1, 256))
 
 
+def chunk_size(system: NodalSystem, n_rhs: int = 4) -> int:
+    """Frequencies per chunk of the compiled path: its source values and
+    right-hand sides (and solutions) stay within :data:`_CHUNK_BYTES`."""
+    plan = system.elimination_plan
+    n_src = plan.scatter_src.max() + 1 if plan.scatter_src.size else 1
+    per = 16 * (int(n_src) + 3 * system.size * max(n_rhs, 1))
+    return int(np.clip(_CHUNK_BYTES // max(per, 1), 1, 512))
+
+
 def iter_states(system: NodalSystem, omega: np.ndarray,
                 rhs: Callable[[np.ndarray], np.ndarray],
                 progress: Callable[[int, int], None] | None = None
                 ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Scaled solutions of ``K x = b`` chunk by chunk.
+
+    Each chunk is assembled, factorised and solved frequency by frequency by
+    the compiled block elimination (:func:`pipefsi.solve.kernel.solve_chunk`);
+    a frequency whose residual exceeds :data:`_RESIDUAL_TOL` is solved again
+    by a sparse LU with partial pivoting.
 
     Parameters
     ----------
@@ -63,16 +79,19 @@ def iter_states(system: NodalSystem, omega: np.ndarray,
     x : (m, size) or (m, size, k) complex
         Scaled solutions (:meth:`NodalSystem.station_states` converts them).
     """
+    from .kernel import solve_chunk
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     n = omega.shape[0]
+    plan = system.elimination_plan
     step = chunk_size(system)
     for a in range(0, n, step):
         idx = np.arange(a, min(n, a + step))
         w = omega[idx]
         b = np.asarray(rhs(w), dtype=complex)
-        f = system.factorise(w, logdet=False)
-        x = f.solve(b)
-        res = f.residual(x, b)
+        vec = b.ndim == 2
+        x, res = solve_chunk(plan, system.source_values(w), b[:, :, None] if vec else b)
+        if vec:
+            x = x[:, :, 0]
         for i in np.flatnonzero(~(res <= _RESIDUAL_TOL)):
             x[i] = _pivoted_solve(system, w[i], b[i])
         if progress is not None:
@@ -107,9 +126,16 @@ def solve_states(system: NodalSystem, omega: np.ndarray, rhs,
 def log_determinant(system: NodalSystem, omega: np.ndarray) -> np.ndarray:
     """``log det G`` up to a constant at many (complex) frequencies, shape ``(n,)``.
 
-    ``log det K + sum_e log D_e`` (:class:`~pipefsi.solve.nodal.Factorisation`).
+    ``log det K + sum_e log D_e`` (the imaginary part modulo ``2 pi``), from
+    the compiled block elimination.
     """
+    from .kernel import solve_chunk
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-    step = chunk_size(system)
-    return np.concatenate([system.factorise(omega[a:a + step]).logdet
-                           for a in range(0, omega.shape[0], step)])
+    step = chunk_size(system, 0)
+    out = []
+    for a in range(0, omega.shape[0], step):
+        w = omega[a:a + step]
+        vals, ld_seg = system.source_values(w, logdet=True)
+        none = np.zeros((w.shape[0], system.size, 0), dtype=complex)
+        out.append(solve_chunk(system.elimination_plan, vals, none, logdet=True)[2] + ld_seg)
+    return np.concatenate(out) if out else np.zeros(0, dtype=complex)

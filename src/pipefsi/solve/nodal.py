@@ -414,8 +414,7 @@ class NodalSystem:
         self._seg_len_idx = np.zeros(len(self._segments), dtype=int)
         for gi in range(len(self._group_keys)):
             idx = [i for i, sg in enumerate(self._segments) if sg.group == gi]
-            u, inv = np.unique(np.array([self._segments[i].length for i in idx]),
-                               return_inverse=True)
+            u, inv = _distinct_lengths(np.array([self._segments[i].length for i in idx]))
             self._lengths.append(u)
             self._seg_len_idx[idx] = inv
         pairs = set()
@@ -591,6 +590,51 @@ class NodalSystem:
                                       shape=(self._flat_size, n_src))
         self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
                                 for gi in range(len(self._lengths))]
+
+    def source_values(self, omega: np.ndarray, logdet: bool = False):
+        """The assembly's source values at each frequency, ``(n, n_src)``.
+
+        The local end-stiffness nonzeros of every distinct segment (section
+        group and length: equal segments are evaluated once), then the point
+        terms; :attr:`elimination_plan` scatters them into ``K``.  With
+        ``logdet`` also ``sum log D`` over the segments, ``(n,)``.
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        n = omega.shape[0]
+        parts, ld = [], np.zeros(n, dtype=complex)
+        for gi, Ls in enumerate(self._lengths):
+            K, lg = self.segment_stiffness(gi, omega, Ls, dense=False)
+            parts.append(K.reshape(n, -1))
+            if logdet:
+                ld += lg @ np.bincount(self._seg_len_idx[self._group_segments[gi]],
+                                       minlength=Ls.size)
+        if self._pt_rows.size:
+            c = self._pt_coef
+            w = omega[:, None]
+            parts.append(c[:, 0] + w * (c[:, 1] + w * c[:, 2]))
+        vals = np.concatenate(parts, axis=1) if parts else np.zeros((n, 0), dtype=complex)
+        return (vals, ld) if logdet else vals
+
+    @property
+    def elimination_plan(self):
+        """The :class:`~pipefsi.solve.kernel.EliminationPlan` of this system (built once)."""
+        if getattr(self, "_plan", None) is None:
+            from .kernel import elimination_plan
+            coo = self._scatter.tocoo()
+            src = coo.col.astype(np.int64)
+            n_seg = len(self._segments)
+            base = np.concatenate([[0], np.cumsum([Ls.size * _NNZ for Ls in self._lengths])])
+            seg = np.minimum(src // _NNZ, max(n_seg - 1, 0))
+            is_seg = src < n_seg * _NNZ
+            if n_seg:
+                grp = np.array([sg.group for sg in self._segments])
+                seg_src = base[grp[seg]] + self._seg_len_idx[seg] * _NNZ + src % _NNZ
+            else:
+                seg_src = src
+            src = np.where(is_seg, seg_src, src - n_seg * _NNZ + base[-1])
+            self._plan = elimination_plan(self.block_unknowns, self._pair_off, self._order,
+                                          (coo.row, src, coo.data))
+        return self._plan
 
     def _flat(self, omega: np.ndarray, count: bool = False, logdet: bool = False):
         """The flat block storage of the scaled ``K``, ``(flat, n)`` (frequencies last:
@@ -989,6 +1033,31 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
     out[:, :, qd] = Q[:, idx]
     out[:, :, gd] = G[:, idx] * END_FORCE_SIGN
     return out
+
+
+#: lengths closer than this (relative) share one end stiffness: segments of
+#: one nominal length differ by rounding in the coordinates (1e-16), which
+#: changes ``K`` by as much, far below every tolerance of the solver
+_LENGTH_RTOL = 1e-13
+
+
+def _distinct_lengths(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Representative lengths and the index of each length's representative.
+
+    Sorted lengths within :data:`_LENGTH_RTOL` of the previous representative
+    join it (its value is the first, smallest, of the run).
+    """
+    if lengths.size == 0:
+        return lengths, np.zeros(0, dtype=int)
+    order = np.argsort(lengths, kind="stable")
+    reps: list[float] = []
+    inv = np.empty(lengths.size, dtype=int)
+    for i in order:
+        L = float(lengths[i])
+        if not reps or L - reps[-1] > _LENGTH_RTOL * reps[-1]:
+            reps.append(L)
+        inv[i] = len(reps) - 1
+    return np.array(reps), inv
 
 
 def _elimination_order(n_blocks: int, pairs: set) -> list[int]:

@@ -1,0 +1,179 @@
+"""Compiled block elimination of the node system, one frequency at a time.
+
+:class:`~pipefsi.solve.nodal.Factorisation` eliminates the blocks of
+``K(omega)`` with NumPy, vectorised over a chunk of frequencies: every block
+operation is one batched LAPACK or ``matmul`` call.  On this problem those
+calls cost about 1-8 us per small matrix (an inverse of a 7x7 or 9x9
+complex block), so a forced response could not go below a few
+microseconds per element and frequency, whatever the chunk size.  This
+module runs the same elimination compiled with numba, frequency by
+frequency, in a work buffer of one frequency that stays in cache:
+
+1. scatter the segments' local end-stiffness nonzeros and the point terms
+   into the flat block storage (the same map as
+   :meth:`NodalSystem._flat <pipefsi.solve.nodal.NodalSystem>`, read from
+   the group values, so equal segments are computed once);
+2. LU-factorise each pivot block in the minimum-degree order, with partial
+   pivoting inside the block, and form the Schur complements of its
+   neighbours (skipping zero multipliers: the off-diagonal blocks are
+   sparse);
+3. forward and back substitution for the right-hand sides;
+4. the relative residual ``|K x - b|_inf / (|K|_inf |x|_inf + |b|_inf)``
+   from the unfactorised values, so that the caller can solve a frequency
+   again with a sparse LU with full partial pivoting where a pivot block
+   was nearly singular (no pivoting across blocks).
+
+The plan (offsets of every block, fill-in included, and the elimination
+steps) is built once per :class:`NodalSystem` by :func:`elimination_plan`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["EliminationPlan", "elimination_plan", "solve_chunk"]
+
+
+@dataclass(frozen=True)
+class EliminationPlan:
+    """Everything the compiled elimination needs, as flat integer arrays.
+
+    Attributes
+    ----------
+    size : int
+        Number of unknowns.
+    flat_size : int
+        Length of the flat block storage, fill-in blocks included.
+    perm : (size,) int
+        Unknown at each position of the block-ordered vector (block ``b``
+        occupies positions ``ustart[b] : ustart[b] + bsize[b]``).
+    bsize, ustart : (n_blocks,) int
+    order, off_pp : (n_steps,) int
+        Block eliminated at each step and the offset of its diagonal block.
+    nbr_ptr : (n_steps + 1,) int
+        Neighbours of step ``s`` are ``nbr_blk[nbr_ptr[s]:nbr_ptr[s+1]]``,
+        with the offsets ``off_pj`` (block row of the pivot) and ``off_jp``
+        (block column) of each.
+    upd_ptr, upd_off : int
+        Offsets of the Schur-complement targets ``(i, j)`` of step ``s``,
+        ``len(nbrs)**2`` of them in row-major order over the neighbours.
+    pair_i, pair_j, pair_off : (n_pairs,) int
+        The nonzero blocks of the unfactorised ``K`` (for the residual).
+    scatter_tgt, scatter_src : (nnz,) int
+    scatter_w : (nnz,) complex
+        ``flat[tgt] += w * values[src]``: the assembly map.
+    """
+
+    size: int
+    flat_size: int
+    perm: np.ndarray
+    bsize: np.ndarray
+    ustart: np.ndarray
+    order: np.ndarray
+    off_pp: np.ndarray
+    nbr_ptr: np.ndarray
+    nbr_blk: np.ndarray
+    off_pj: np.ndarray
+    off_jp: np.ndarray
+    upd_ptr: np.ndarray
+    upd_off: np.ndarray
+    pair_i: np.ndarray
+    pair_j: np.ndarray
+    pair_off: np.ndarray
+    scatter_tgt: np.ndarray
+    scatter_src: np.ndarray
+    scatter_w: np.ndarray
+
+
+def elimination_plan(block_unknowns, pairs: dict, order, scatter) -> EliminationPlan:
+    """Symbolic block elimination: offsets of the fill-in and the steps.
+
+    Parameters
+    ----------
+    block_unknowns : sequence of (b_i,) int arrays
+        The unknowns of each block.
+    pairs : dict (i, j) -> int
+        Offset of every nonzero block of ``K`` in the flat storage (row-major
+        ``b_i x b_j``); the block pattern is symmetric.
+    order : sequence of int
+        Elimination order of the blocks.
+    scatter : tuple (tgt, src, w)
+        The assembly map into that storage.
+    """
+    bs = np.array([len(u) for u in block_unknowns], dtype=np.int64)
+    off = dict(pairs)
+    flat = int(max((o + bs[i] * bs[j] for (i, j), o in off.items()), default=0))
+    adj: list[set] = [set() for _ in bs]
+    for i, j in off:
+        if i != j:
+            adj[i].add(j)
+    done = np.zeros(bs.size, bool)
+    off_pp, nbr_ptr, nbr_blk, off_pj, off_jp, upd_ptr, upd_off = [], [0], [], [], [], [0], []
+    for p in order:
+        nbrs = sorted(j for j in adj[p] if not done[j])
+        off_pp.append(off[(p, p)])
+        for j in nbrs:
+            nbr_blk.append(j)
+            off_pj.append(off[(p, j)])
+            off_jp.append(off[(j, p)])
+        for i in nbrs:
+            for j in nbrs:
+                if (i, j) not in off:            # fill-in
+                    off[(i, j)] = flat
+                    flat += int(bs[i] * bs[j])
+                    adj[i].add(j)
+                upd_off.append(off[(i, j)])
+        nbr_ptr.append(len(nbr_blk))
+        upd_ptr.append(len(upd_off))
+        done[p] = True
+    tgt, src, w = scatter
+    as_int = lambda v: np.asarray(v, dtype=np.int64)        # noqa: E731
+    return EliminationPlan(
+        size=int(bs.sum()), flat_size=flat, bsize=bs,
+        perm=np.concatenate([np.asarray(u, dtype=np.int64) for u in block_unknowns]),
+        ustart=np.concatenate([[0], np.cumsum(bs)[:-1]]).astype(np.int64),
+        order=as_int(order), off_pp=as_int(off_pp), nbr_ptr=as_int(nbr_ptr),
+        nbr_blk=as_int(nbr_blk), off_pj=as_int(off_pj), off_jp=as_int(off_jp),
+        upd_ptr=as_int(upd_ptr), upd_off=as_int(upd_off),
+        pair_i=as_int([k[0] for k in pairs]), pair_j=as_int([k[1] for k in pairs]),
+        pair_off=as_int(list(pairs.values())), scatter_tgt=as_int(tgt),
+        scatter_src=as_int(src), scatter_w=np.asarray(w, dtype=complex))
+
+
+def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
+                logdet: bool = False):
+    """Assemble, factorise and solve at every frequency of a chunk.
+
+    Parameters
+    ----------
+    plan : EliminationPlan
+    values : (n, n_src) complex
+        The assembly map's source values at each frequency.
+    b : (n, size, k) complex
+        Scaled right-hand sides (in the unknowns' order).
+    logdet : bool
+        Also return ``log det K`` per frequency (up to multiples of ``2 pi i``).
+
+    Returns
+    -------
+    x : (n, size, k) complex
+    residual : (n,) float
+        Relative residual (``inf`` where the solution is not finite).
+    logdet : (n,) complex, only with ``logdet``
+    """
+    from ._kernel_impl import solve_all
+    n, size, k = b.shape
+    perm = plan.perm
+    y = np.ascontiguousarray(b[:, perm, :]).reshape(n, size * k)
+    res = np.empty(n)
+    ld = np.zeros(n, dtype=complex)
+    solve_all(np.ascontiguousarray(values), y, res, ld, bool(logdet), plan.flat_size,
+              plan.bsize, plan.ustart, plan.order, plan.off_pp, plan.nbr_ptr, plan.nbr_blk,
+              plan.off_pj, plan.off_jp, plan.upd_ptr, plan.upd_off, plan.pair_i,
+              plan.pair_j, plan.pair_off, plan.scatter_tgt, plan.scatter_src,
+              plan.scatter_w, k)
+    x = np.empty_like(b)
+    x[:, perm, :] = y.reshape(n, size, k)
+    return (x, res, ld) if logdet else (x, res)

@@ -1,0 +1,121 @@
+"""The compiled block elimination (pipefsi.solve.kernel) against independent solvers.
+
+Oracles: scipy's SuperLU on the sparse ``K`` (partial pivoting over the whole
+matrix, another code), NumPy's dense ``slogdet`` for the determinant, and the
+NumPy block elimination of :class:`~pipefsi.solve.nodal.Factorisation`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spl
+
+import pipefsi as pf
+from pipefsi.solve.kernel import elimination_plan, solve_chunk
+from pipefsi.solve.nodal import NodalSystem
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import models  # noqa: E402
+
+
+def _ladder(n: int = 6) -> pf.Model:
+    """n rungs between two rails: n - 1 loops (fill-in in the elimination)."""
+    oil, tube = models.materials()
+    clamp = {"ux": 1e5, "uy": 1e5, "uz": 1e5}
+    nodes, els = [], []
+    for i in range(n):
+        for side, y in (("L", 0.0), ("R", 0.4)):
+            pos = (0.3 * i, y, 0.05 * (i % 3))
+            nodes.append(pf.Node(f"{side}{i}", pos, fixed="all") if i == 0
+                         else pf.Node(f"{side}{i}", pos, springs=clamp))
+        els.append(pf.Pipe(f"R{i}", f"L{i}", f"R{i}", tube))
+        if i:
+            els += [pf.Pipe(f"A{i}", f"L{i - 1}", f"L{i}", tube),
+                    pf.Pipe(f"B{i}", f"R{i - 1}", f"R{i}", tube)]
+    return pf.Model(oil, nodes, els, name="ladder")
+
+
+CASES = {
+    "chain": lambda: models.chain(12),
+    "tree": lambda: models.network(40),
+    "loops": lambda: models.network(40, loops=True),
+    "ladder": _ladder,
+}
+
+
+def _setup(name, nf=9, fmax=900.0):
+    model = CASES[name]()
+    w = 2 * np.pi * np.linspace(3.0, fmax, nf) * (1 + 0.01j)    # complex: damped-like points
+    sysm = NodalSystem(model, abs(w).max(), stations="ends")
+    node = model.elements[len(model.elements) // 2].start
+    b = np.stack([sysm.rhs(w, f"{node}:fx"), sysm.rhs(w, f"{node}:my")], axis=2)
+    return sysm, w, b
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_solution_equals_sparse_lu(name):
+    sysm, w, b = _setup(name)
+    x, res = solve_chunk(sysm.elimination_plan, sysm.source_values(w), b)
+    for i, wi in enumerate(w):
+        ref = spl.splu(sysm.matrix(wi)).solve(b[i])
+        # both backward stable on K with condition numbers up to ~1e5 here
+        # (scaled unknowns): the solutions agree to ~cond * eps
+        assert np.abs(x[i] - ref).max() <= 1e-9 * np.abs(ref).max()
+        # and the kernel's own residual is what a backward-stable solve gives
+        assert res[i] < 1e-14
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_log_determinant_equals_dense(name):
+    sysm, w, b = _setup(name, nf=4)
+    _, _, ld = solve_chunk(sysm.elimination_plan, sysm.source_values(w), b, logdet=True)
+    for i, wi in enumerate(w):
+        sign, la = np.linalg.slogdet(sysm.matrix(wi).toarray())
+        # real part: rounding of ~size products (size <= 400): 1e-10 absolute;
+        # imaginary part only modulo 2 pi
+        assert abs(ld[i].real - la) < 1e-10 * max(1.0, abs(la))
+        assert abs(np.exp(1j * ld[i].imag) - sign) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["ladder", "loops"])
+def test_equals_numpy_block_elimination(name):
+    """The same algorithm in NumPy (batched LAPACK inverses): equal to rounding."""
+    sysm, w, b = _setup(name)
+    x, _ = solve_chunk(sysm.elimination_plan, sysm.source_values(w), b)
+    ref = sysm.factorise(w, logdet=False).solve(b)
+    scale = np.abs(ref).max(axis=(1, 2))
+    assert (np.abs(x - ref).max(axis=(1, 2)) / scale).max() < 1e-10
+
+
+def test_plan_blocks_tile_the_storage():
+    """Every block (fill-in included) has its own place: offsets and sizes tile
+    ``[0, flat_size)`` without overlap."""
+    sysm, _, _ = _setup("ladder")
+    plan = sysm.elimination_plan
+    used = np.zeros(plan.flat_size, dtype=int)
+    blocks = set(zip(plan.pair_i, plan.pair_j, plan.pair_off))
+    offs = set(plan.upd_off) | set(plan.off_pp) | set(plan.off_pj) | set(plan.off_jp)
+    fill = offs - {o for _, _, o in blocks}
+    assert fill, "the ladder's loops must fill in"
+    for i, j, o in blocks:
+        used[o:o + plan.bsize[i] * plan.bsize[j]] += 1
+    assert np.all(used[:min(fill)] == 1)
+    assert np.array_equal(np.sort(plan.perm), np.arange(sysm.size))
+
+
+def test_singular_pivot_gives_infinite_residual():
+    """An exactly singular pivot block gives no finite solution: the residual
+    is inf, so that the caller solves that frequency with full pivoting."""
+    plan = elimination_plan([np.array([0, 1]), np.array([2])], {(0, 0): 0, (0, 1): 4,
+                                                                  (1, 0): 6, (1, 1): 8},
+                            [0, 1], (np.arange(9), np.arange(9), np.ones(9)))
+    K = np.array([[1.0, 2.0, 1.0], [2.0, 4.0, 0.0], [1.0, 0.0, 3.0]])    # K11 singular
+    vals = np.concatenate([K[:2, :2].ravel(), K[:2, 2], K[2, :2], K[2:, 2]])[None, :]
+    x, res = solve_chunk(plan, vals.astype(complex), np.ones((1, 3, 1), complex))
+    assert res[0] == np.inf
+    # K itself is regular: the pivoted solve succeeds where the block one cannot
+    assert np.isfinite(np.linalg.solve(K, np.ones(3))).all()
