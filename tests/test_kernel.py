@@ -119,3 +119,13 @@ def test_singular_pivot_gives_infinite_residual():
     assert res[0] == np.inf
     # K itself is regular: the pivoted solve succeeds where the block one cannot
     assert np.isfinite(np.linalg.solve(K, np.ones(3))).all()
+
+
+def test_real_right_hand_sides_and_values_are_accepted():
+    """Real probe vectors (the eigensolver's) give the same solution as complex ones."""
+    sysm, w, b = _setup("tree", nf=3)
+    V = np.random.default_rng(1).standard_normal((sysm.size, 3))
+    vals = sysm.source_values(w)
+    x_real, _ = solve_chunk(sysm.elimination_plan, vals, np.broadcast_to(V, (3,) + V.shape))
+    x_cplx, _ = solve_chunk(sysm.elimination_plan, vals, np.broadcast_to(V + 0j, (3,) + V.shape))
+    assert np.array_equal(x_real, x_cplx)

@@ -32,7 +32,8 @@ from ..state import N_STATE
 from .funcs import c0, c0_dd, c1, c1_dd, even_expm, quadratic_roots
 
 __all__ = ["LineProperties", "line_properties", "system_matrix", "field_matrix",
-           "field_matrices", "field_blocks", "max_wavenumber", "BLOCKS", "END_BLOCKS"]
+           "field_matrices", "field_blocks", "max_wavenumber", "end_stiffness_nonzeros",
+           "BLOCKS", "END_BLOCKS"]
 
 #: Index sets of the decoupled blocks in the local state.
 BLOCKS = {
@@ -324,3 +325,50 @@ def max_wavenumber(p: LineProperties, omega: np.ndarray) -> np.ndarray:
         k = np.maximum(k, np.sqrt(np.abs(s1)))
         k = np.maximum(k, np.sqrt(np.abs(s2)))
     return k
+
+
+def end_stiffness_nonzeros(p: LineProperties, omega: np.ndarray, lengths: np.ndarray,
+                           kmax: float, *, count: bool = False):
+    """End-stiffness nonzeros of straight segments, compiled (numba).
+
+    The same quantities as
+    :func:`~pipefsi.elements.stiffness.block_segment_stiffness` with
+    :func:`field_blocks` and ``dense=False`` (which stays the reference),
+    evaluated frequency by frequency in compiled code.
+
+    Parameters
+    ----------
+    p : LineProperties
+    omega : (n,) complex
+        Angular frequencies [rad/s].
+    lengths : (k,) float
+        Segment lengths [m].
+    kmax : float
+        Bound on ``|lambda|`` [1/m] (sets the halvings).
+    count : bool, optional
+        Also return the clamped-end counts of an undamped segment.
+
+    Returns
+    -------
+    K : (n, k, 52) complex
+        Nonzeros at :func:`~pipefsi.elements.stiffness.block_nonzeros` of
+        :data:`END_BLOCKS`.
+    logdet : (n, k) complex
+        ``log D = log det T12(l)``.
+    clamped : (n, k) int
+        With ``count``.
+    """
+    from ._straight_kernel import straight_stiffness
+    from .stiffness import doublings
+    omega = np.ascontiguousarray(np.atleast_1d(np.asarray(omega, dtype=complex)))
+    L = np.ascontiguousarray(np.atleast_1d(np.asarray(lengths, dtype=float)))
+    n, k = omega.shape[0], L.shape[0]
+    ms = np.array([doublings(kmax, float(x)) for x in L], dtype=np.int64)
+    props = np.array([p.Af, p.EI, p.kGA, p.GJ, p.m, p.r, p.rhoJ, p.EA, p.alpha, p.inv_Ke,
+                      p.m_axial, p.rho_f], dtype=complex)
+    rho_v = np.ascontiguousarray(womersley_density(p, omega))
+    K = np.empty((n, k, 52), dtype=complex)
+    ld = np.empty((n, k), dtype=complex)
+    J0 = np.zeros((n, k), dtype=np.int64)
+    straight_stiffness(omega, rho_v, props, L, ms, bool(count), K, ld, J0)
+    return (K, ld, J0) if count else (K, ld)

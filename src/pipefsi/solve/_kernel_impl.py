@@ -209,3 +209,23 @@ def solve_all(values, y, res, ld_out, want_ld, F, bsize, ustart, order, off_pp, 
         _substitute(W, piv, yf, k, bsize, ustart, order, off_pp, nbr_ptr, nbr_blk, off_pj,
                     off_jp)
         res[f] = _residual(K0, yf, b0, r, rowsum, k, bsize, ustart, pair_i, pair_j, pair_off)
+
+
+@_jit
+def multiply_all(values, x, out, F, bsize, ustart, pair_i, pair_j, pair_off, tgt, src, w, k):
+    """``out[f] = K(values[f]) @ x[f]`` in block order (``x``, ``out``: (n, size * k))."""
+    n = values.shape[0]
+    W = np.zeros(F, dtype=np.complex128)
+    for f in range(n):
+        W[:] = 0
+        for t in range(tgt.size):
+            W[tgt[t]] += w[t] * values[f, src[t]]
+        of = out[f]
+        xf = x[f]
+        of[:] = 0
+        for q in range(pair_i.size):
+            i = pair_i[q]
+            j = pair_j[q]
+            _gemm_sub(of, ustart[i] * k, W, pair_off[q], xf, ustart[j] * k, bsize[i], bsize[j], k)
+        for t in range(of.size):
+            of[t] = -of[t]

@@ -808,25 +808,56 @@ def _null_spaces(system: NodalSystem, clusters: list, rng: np.random.Generator) 
     return out
 
 
-def _pencil_step(K0, dK, X: np.ndarray):
-    """One step of residual inverse iteration with the projected pencil.
+class _Singular(Exception):
+    """The shift of a pencil step is an eigenvalue (``K`` exactly singular there)."""
 
-    ``Xn = orth(K0^-1 dK X)`` (sparse LU with pivoting), then the
-    eigenpairs of ``Xn^T K0 Xn + mu Xn^T dK Xn`` (Newton on the nonlinear
-    Rayleigh functional of the symmetric ``K``).  Returns ``(mu, Xn Y)``,
-    None where the step fails; raises ``RuntimeError`` where ``K0`` is
-    exactly singular (the shift is an eigenvalue).
+
+def _pencil_steps(system: NodalSystem, centres: np.ndarray, bases: list) -> list:
+    """One step of residual inverse iteration with the projected pencil, per cluster.
+
+    For each centre ``c`` and basis ``X`` (size, k): ``Xn = orth(K(c)^-1
+    K'(c) X)``, then the eigenpairs of ``Xn^T K Xn + mu Xn^T K' Xn``
+    (Newton on the nonlinear Rayleigh functional of the symmetric ``K``).
+    All clusters in one compiled evaluation (:mod:`pipefsi.solve.kernel`;
+    bases padded with zero columns to the widest); a solve whose residual
+    shows a nearly singular pivot block is repeated by a sparse LU with
+    pivoting.  Returns per cluster ``(mu, Xn Y)``, None where the step fails,
+    or :class:`_Singular` where ``K(c)`` is exactly singular.
     """
     import scipy.sparse.linalg as spl
-    Xn = spl.splu(K0).solve(np.asarray(dK @ X, dtype=complex))
-    if not np.all(np.isfinite(Xn)):
-        return None
-    Xn = np.linalg.qr(Xn)[0]
-    try:
-        mu, Y = np.linalg.eig(np.linalg.solve(Xn.T @ (dK @ Xn), -(Xn.T @ (K0 @ Xn))))
-    except np.linalg.LinAlgError:
-        return None
-    return mu, Xn @ Y
+
+    from .kernel import multiply, solve_chunk
+    plan = system.elimination_plan
+    V0, dV = system.source_values_and_derivatives(centres)
+    k = max(X.shape[1] for X in bases)
+    Xs = np.zeros((len(bases), system.size, k), dtype=complex)
+    for j, X in enumerate(bases):
+        Xs[j, :, :X.shape[1]] = X
+    with np.errstate(all="ignore"):
+        Xn, res = solve_chunk(plan, V0, multiply(plan, dV, Xs))
+    out: list = [None] * len(bases)
+    for j in np.flatnonzero(~(res <= 1e-11)):
+        try:
+            Xn[j] = spl.splu(system.matrix(complex(centres[j]))).solve(
+                multiply(plan, dV[j:j + 1], Xs[j:j + 1])[0])
+        except RuntimeError:
+            out[j] = _Singular()
+    Q = np.zeros_like(Xs)
+    for j, X in enumerate(bases):
+        if out[j] is None and np.all(np.isfinite(Xn[j])):
+            Q[j, :, :X.shape[1]] = np.linalg.qr(Xn[j][:, :X.shape[1]])[0]
+    KQ, dKQ = multiply(plan, V0, Q), multiply(plan, dV, Q)
+    for j, X in enumerate(bases):
+        if out[j] is not None or not np.all(np.isfinite(Xn[j])):
+            continue
+        q = Q[j, :, :X.shape[1]]
+        try:
+            mu, Y = np.linalg.eig(np.linalg.solve(q.T @ dKQ[j, :, :X.shape[1]],
+                                                  -(q.T @ KQ[j, :, :X.shape[1]])))
+        except np.linalg.LinAlgError:
+            continue
+        out[j] = (mu, q @ Y)
+    return out
 
 
 def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = True):
@@ -842,12 +873,8 @@ def _rayleigh(system: NodalSystem, lam: complex, X: np.ndarray, real: bool = Tru
     lam0 = complex(lam)
     lams = np.full(X.shape[1], lam0)
     for _ in range(2):
-        Ks, dKs = system.matrices_and_derivatives(np.array([complex(lam)]))
-        try:
-            step = _pencil_step(Ks[0], dKs[0], X)
-        except RuntimeError:
-            break
-        if step is None:
+        step = _pencil_steps(system, np.array([complex(lam)]), [X])[0]
+        if step is None or isinstance(step, _Singular):
             break
         mu, Xn = step
         if real:
@@ -931,13 +958,12 @@ def _newton_clusters(system: NodalSystem, clusters: list, *, iterations: int = 8
         if not active:
             return cl
         centres = np.array([complex(np.mean(cl[i][0])) for i in active])
-        Ks, dKs = system.matrices_and_derivatives(centres)
+        steps = _pencil_steps(system, centres, [cl[i][1] for i in active])
         still = []
         for j, i in enumerate(active):
             lam, X = cl[i]
-            try:
-                step = _pencil_step(Ks[j], dKs[j], X)
-            except RuntimeError:      # exactly at the eigenvalue: converged
+            step = steps[j]
+            if isinstance(step, _Singular):      # exactly at the eigenvalue: converged
                 continue
             if step is None:
                 return None

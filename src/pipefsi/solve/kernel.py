@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EliminationPlan", "elimination_plan", "solve_chunk"]
+__all__ = ["EliminationPlan", "elimination_plan", "solve_chunk", "multiply"]
 
 
 @dataclass(frozen=True)
@@ -166,14 +166,44 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
     from ._kernel_impl import solve_all
     n, size, k = b.shape
     perm = plan.perm
-    y = np.ascontiguousarray(b[:, perm, :]).reshape(n, size * k)
+    y = np.ascontiguousarray(b[:, perm, :], dtype=complex).reshape(n, size * k)
     res = np.empty(n)
     ld = np.zeros(n, dtype=complex)
-    solve_all(np.ascontiguousarray(values), y, res, ld, bool(logdet), plan.flat_size,
+    solve_all(np.ascontiguousarray(values, dtype=complex), y, res, ld, bool(logdet), plan.flat_size,
               plan.bsize, plan.ustart, plan.order, plan.off_pp, plan.nbr_ptr, plan.nbr_blk,
               plan.off_pj, plan.off_jp, plan.upd_ptr, plan.upd_off, plan.pair_i,
               plan.pair_j, plan.pair_off, plan.scatter_tgt, plan.scatter_src,
               plan.scatter_w, k)
-    x = np.empty_like(b)
+    x = np.empty((n, size, k), dtype=complex)
     x[:, perm, :] = y.reshape(n, size, k)
     return (x, res, ld) if logdet else (x, res)
+
+
+def multiply(plan: EliminationPlan, values: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``K x`` at every frequency, ``K`` assembled from ``values`` (n, n_src).
+
+    ``values`` may be any linear combination of source values (the assembly
+    is linear): the Cauchy combination of :meth:`NodalSystem.source_values`
+    gives ``dK/domega x``.
+
+    Parameters
+    ----------
+    plan : EliminationPlan
+    values : (n, n_src) complex
+    x : (n, size, k) complex
+
+    Returns
+    -------
+    (n, size, k) complex
+    """
+    from ._kernel_impl import multiply_all
+    n, size, k = x.shape
+    perm = plan.perm
+    xp = np.ascontiguousarray(x[:, perm, :]).reshape(n, size * k).astype(complex, copy=False)
+    out = np.empty_like(xp)
+    multiply_all(np.ascontiguousarray(values, dtype=complex), xp, out, plan.flat_size,
+                 plan.bsize, plan.ustart, plan.pair_i, plan.pair_j, plan.pair_off,
+                 plan.scatter_tgt, plan.scatter_src, plan.scatter_w, k)
+    y = np.empty((n, size, k), dtype=complex)
+    y[:, perm, :] = out.reshape(n, size, k)
+    return y

@@ -52,8 +52,8 @@ import scipy.sparse as sp
 from ..elements.point import Orifice
 from ..elements.stiffness import (MAX_PIECE_KL, block_nonzeros, block_segment_stiffness,
                                   negative_count)
-from ..elements.straight import (END_BLOCKS, LineProperties, field_blocks, line_properties,
-                                 max_wavenumber)
+from ..elements.straight import (END_BLOCKS, LineProperties, end_stiffness_nonzeros,
+                                 field_blocks, line_properties, max_wavenumber)
 from ..errors import ModelError
 from ..model import Model, Pipe
 from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
@@ -501,6 +501,8 @@ class NodalSystem:
         wmax = float(np.max(np.abs(omega)))
         if wmax > self.omega_max * (1 + 1e-9):
             kmax = max(kmax, float(max_wavenumber(p, np.array([wmax], dtype=complex))[0]))
+        if not dense:   # the compiled closed forms (the NumPy ones are their reference)
+            return end_stiffness_nonzeros(p, omega, lengths, kmax, count=count)
         return block_segment_stiffness(lambda w, h: field_blocks(p, w, h), END_BLOCKS, omega,
                                        lengths, kmax, count=count, dense=dense)
 
@@ -687,12 +689,22 @@ class NodalSystem:
         amplify it).
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-        e = np.exp(0.5j * np.pi * np.arange(4))
-        r = rel_radius * np.abs(omega)
-        pts = np.concatenate([omega[:, None], omega[:, None] + r[:, None] * e], axis=1)
+        pts, combine = _cauchy_points(omega, rel_radius)
         flat = self._flat(pts.ravel()).T.reshape(omega.shape[0], 5, -1)
-        dflat = np.einsum("nqf,q->nf", flat[:, 1:], np.conj(e)) / (4 * r[:, None])
-        return self.to_sparse(flat[:, 0]), self.to_sparse(dflat)
+        return self.to_sparse(flat[:, 0]), self.to_sparse(combine(flat))
+
+    def source_values_and_derivatives(self, omega: np.ndarray, rel_radius: float = 1e-5):
+        """Source values of ``K`` and of ``dK/domega`` at each frequency, ``(n, n_src)`` each.
+
+        The derivative by the same Cauchy integral as
+        :meth:`matrices_and_derivatives` (the assembly is linear in the
+        source values); :func:`pipefsi.solve.kernel.multiply` and
+        :func:`~pipefsi.solve.kernel.solve_chunk` take them.
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        pts, combine = _cauchy_points(omega, rel_radius)
+        vals = self.source_values(pts.ravel()).reshape(omega.shape[0], 5, -1)
+        return np.ascontiguousarray(vals[:, 0]), combine(vals)
 
     def to_sparse(self, flat: np.ndarray) -> list[sp.csc_matrix]:
         """Sparse matrices from flat block storage ``(n, flat)``."""
@@ -1033,6 +1045,19 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
     out[:, :, qd] = Q[:, idx]
     out[:, :, gd] = G[:, idx] * END_FORCE_SIGN
     return out
+
+
+def _cauchy_points(omega: np.ndarray, rel_radius: float):
+    """Each ``omega`` and 4 points on a circle of radius ``rel_radius |omega|``
+    about it, ``(n, 5)``, and the trapezoid rule of the Cauchy integral for
+    the derivative: ``combine(v (n, 5, ...)) -> dv/domega (n, ...)``."""
+    e = np.exp(0.5j * np.pi * np.arange(4))
+    r = rel_radius * np.abs(omega)
+    pts = np.concatenate([omega[:, None], omega[:, None] + r[:, None] * e], axis=1)
+
+    def combine(v: np.ndarray) -> np.ndarray:
+        return np.einsum("nq...,q->n...", v[:, 1:], np.conj(e)) / (4 * r[:, None])
+    return pts, combine
 
 
 #: lengths closer than this (relative) share one end stiffness: segments of

@@ -1,0 +1,302 @@
+"""numba version of the straight element's end stiffness (imported on first use).
+
+The same closed forms as :func:`pipefsi.elements.straight.field_blocks`,
+:mod:`pipefsi.elements.funcs` and the 2x2 halving of
+:func:`pipefsi.elements.stiffness.block_segment_stiffness`, one frequency and
+length at a time, so that a call costs microseconds instead of the
+few milliseconds of the ~600 NumPy operations of the vectorised version
+(which stays the reference: equal to rounding, tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_jit = nb.njit(cache=True, error_model="numpy", nogil=True)
+
+_SINHC = np.array([1.0 / math.factorial(2 * k + 1) for k in range(6)])
+_FACT = np.array([1.0 / math.factorial(2 * k + 1) for k in range(16)])
+_N_SERIES = 14
+
+
+@_jit
+def _sinhc(x):
+    if abs(x) < 0.1:
+        x2 = x * x
+        acc = _SINHC[5] + 0j
+        for i in range(4, -1, -1):
+            acc = acc * x2 + _SINHC[i]
+        return acc
+    return np.sinh(x) / x
+
+
+@_jit
+def _c0_dd(s1, s2, h):
+    a = np.sqrt(s1) * h
+    b = np.sqrt(s2) * h
+    return 0.5 * h * h * _sinhc(0.5 * (a + b)) * _sinhc(0.5 * (a - b))
+
+
+@_jit
+def _c1_dd(s1, s2, h):
+    A = s1 * h * h
+    B = s2 * h * h
+    big = max(abs(A), abs(B))
+    if big <= 4.0:
+        hh = 1.0 + 0j
+        Bp = 1.0 + 0j
+        acc = hh * _FACT[1]
+        for k in range(2, _N_SERIES + 1):
+            Bp = Bp * B
+            hh = A * hh + Bp
+            acc = acc + hh * _FACT[k]
+        out = acc
+    elif abs(A - B) >= 0.25 * big:
+        a = np.sqrt(A)
+        b = np.sqrt(B)
+        out = (_sinhc(a) - _sinhc(b)) / (A - B)
+    else:
+        a = np.sqrt(A)
+        b = np.sqrt(B)
+        if (a * np.conj(b)).real < 0:
+            b = -b
+        p = 0.5 * (a + b)
+        q = 0.5 * (a - b)
+        out = (np.cosh(p) * _sinhc(q) - _sinhc(p) * np.cosh(q)) / (2 * a * b)
+    return h * h * h * out
+
+
+@_jit
+def _roots(sigma, pi):
+    half = 0.5 * sigma
+    d = np.sqrt(half * half - pi)
+    if (np.conj(half) * d).real < 0:
+        d = -d
+    s1 = half + d
+    s2 = pi / s1 if s1 != 0 else 0j
+    return s1, s2
+
+
+@_jit
+def _field4(A, s1, s2, h, T, A2, A3):
+    """``T = a0 I + a1 A + a2 A^2 + a3 A^3`` (4x4), the closed form of ``expm(A h)``;
+    ``A2, A3`` are work arrays."""
+    d0 = _c0_dd(s1, s2, h)
+    d1 = _c1_dd(s1, s2, h)
+    r1 = np.sqrt(s1) * h
+    a0 = np.cosh(r1) - s1 * d0
+    a1 = h * _sinhc(r1) - s1 * d1
+    for i in range(4):
+        for j in range(4):
+            acc = 0j
+            for k in range(4):
+                acc += A[i, k] * A[k, j]
+            A2[i, j] = acc
+    for i in range(4):
+        for j in range(4):
+            acc = 0j
+            for k in range(4):
+                acc += A2[i, k] * A[k, j]
+            A3[i, j] = acc
+    for i in range(4):
+        for j in range(4):
+            T[i, j] = a1 * A[i, j] + d0 * A2[i, j] + d1 * A3[i, j]
+        T[i, i] += a0
+
+
+# 2x2 matrices as tuples (a00, a01, a10, a11): no allocation in compiled code
+
+@_jit
+def _mm(a, b):
+    return (a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3],
+            a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3])
+
+
+@_jit
+def _inv(a):
+    det = a[0] * a[3] - a[1] * a[2]
+    r = 1.0 / det if det != 0 else complex(np.inf, 0.0)
+    return (a[3] * r, -a[1] * r, -a[2] * r, a[0] * r), det
+
+
+@_jit
+def _sym(a):
+    m = 0.5 * (a[1] + a[2])
+    return (a[0], m, m, a[3])
+
+
+@_jit
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3])
+
+
+@_jit
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3])
+
+
+@_jit
+def _neg(a):
+    return (-a[0], -a[1], -a[2], -a[3])
+
+
+@_jit
+def _tr(a):
+    return (a[0], a[2], a[1], a[3])
+
+
+@_jit
+def _neg2(a):
+    ar00, ar01, ar10, ar11 = a[0].real, a[1].real, a[2].real, a[3].real
+    det = ar00 * ar11 - ar01 * ar10
+    if det < 0:
+        return 1
+    if ar00 < 0 or (ar00 == 0 and ar11 < 0):
+        return 2
+    return 0
+
+
+@_jit
+def _log(d):
+    return np.log(d) if d != 0 else complex(-np.inf, 0.0)
+
+
+@_jit
+def _block2(A, s1, s2, h, m, count, T, A2, A3):
+    """End blocks (K11, K12, K21, K22), ``log D`` and clamped count of a
+    4x4-state block over ``2^m`` pieces of length ``h``."""
+    _field4(A, s1, s2, h, T, A2, A3)
+    T11 = (T[0, 0], T[0, 1], T[1, 0], T[1, 1])
+    T12 = (T[0, 2], T[0, 3], T[1, 2], T[1, 3])
+    T22 = (T[2, 2], T[2, 3], T[3, 2], T[3, 3])
+    iT, det = _inv(T12)
+    K11 = _sym(_mm(iT, T11))
+    K22 = _sym(_mm(T22, iT))
+    K12 = _neg(iT)
+    K21 = _tr(K12)
+    ld = _log(det) * 2.0 ** m
+    neg = 0
+    for j in range(m):
+        pv = _add(K22, K11)
+        ip, det = _inv(pv)
+        mult = 2 ** (m - 1 - j)
+        if count:
+            neg += _neg2(pv) * mult
+        XA = _mm(ip, K21)
+        XB = _mm(ip, K12)
+        K12n = _neg(_mm(K12, XB))
+        K11 = _sym(_sub(K11, _mm(K12, XA)))
+        K22 = _sym(_sub(K22, _mm(K21, XB)))
+        K12 = K12n
+        K21 = _tr(K12n)
+        ld += _log(det) * float(mult)
+    return K11, K12, K21, K22, ld, neg
+
+
+@_jit
+def _put2(out, f, i, o, K11, K12, K21, K22):
+    for r in range(2):
+        for c in range(2):
+            out[f, i, o + r * 4 + c] = K11[2 * r + c]
+            out[f, i, o + r * 4 + 2 + c] = K12[2 * r + c]
+            out[f, i, o + (2 + r) * 4 + c] = K21[2 * r + c]
+            out[f, i, o + (2 + r) * 4 + 2 + c] = K22[2 * r + c]
+
+
+@_jit
+def straight_stiffness(omega, rho_v, props, lengths, ms, count, K, ld, J0):
+    """End-stiffness nonzeros ``K (n, k, 52)``, ``log D`` ``(n, k)`` and the
+    clamped counts ``J0 (n, k)`` of straight segments (in place).
+
+    ``props`` = (Af, EI, kGA, GJ, m, r, rhoJ, EA, alpha, inv_Ke, m_axial,
+    rho_f) as complex; ``rho_v`` the liquid's effective density per
+    frequency; ``lengths`` and ``ms`` the segments and their halvings.
+    """
+    Af, EI, kGA, GJ = props[0], props[1], props[2], props[3]
+    mm, rr, rhoJ, EA = props[4], props[5], props[6], props[7]
+    al, iK, m_ax, rho_f = props[8], props[9], props[10], props[11]
+    C00 = 1.0 / EA
+    C01 = Af / EA - al
+    C10 = al - Af / EA
+    C11 = Af * (2.0 * al - iK - Af / EA)
+    A = np.zeros((4, 4), dtype=np.complex128)
+    T = np.empty((4, 4), dtype=np.complex128)
+    A2 = np.empty((4, 4), dtype=np.complex128)
+    A3 = np.empty((4, 4), dtype=np.complex128)
+    for f in range(omega.shape[0]):
+        w2 = omega[f] * omega[f]
+        for i in range(lengths.shape[0]):
+            m = ms[i]
+            h = lengths[i] / 2.0 ** m
+            tot = 0j
+            neg = 0
+            for blk in range(2):
+                sgn = 1.0 if blk == 0 else -1.0
+                A[:, :] = 0
+                A[0, 1] = sgn
+                A[0, 2] = 1.0 / kGA
+                A[1, 3] = 1.0 / EI
+                A[2, 0] = -w2 * mm
+                A[3, 2] = -sgn
+                A[3, 1] = -w2 * rr
+                sigma = -w2 * (rr / EI + mm / kGA)
+                pi = -(w2 * mm / EI) * (1.0 - w2 * rr / kGA)
+                s1, s2 = _roots(sigma, pi)
+                K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, T, A2, A3)
+                _put2(K, f, i, 16 * blk, K11, K12, K21, K22)
+                tot += lb
+                neg += nb_
+            # axial (uz, zeta | Fz, -P): the sign of P flips row/column 3
+            M00, M01, M10, M11 = m_ax, rho_f, -rho_f, -rho_v[f] / Af
+            A[:, :] = 0
+            A[0, 2] = C00
+            A[0, 3] = -C01
+            A[1, 2] = C10
+            A[1, 3] = -C11
+            A[2, 0] = -w2 * M00
+            A[2, 1] = -w2 * M01
+            A[3, 0] = w2 * M10
+            A[3, 1] = w2 * M11
+            CM00 = C00 * M00 + C01 * M10
+            CM01 = C00 * M01 + C01 * M11
+            CM10 = C10 * M00 + C11 * M10
+            CM11 = C10 * M01 + C11 * M11
+            sigma = -w2 * (CM00 + CM11)
+            pi = w2 * w2 * (CM00 * CM11 - CM01 * CM10)
+            s1, s2 = _roots(sigma, pi)
+            K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, T, A2, A3)
+            _put2(K, f, i, 32, K11, K12, K21, K22)
+            tot += lb
+            neg += nb_
+            # torsion (rz | Mz): T = c0(s) I + c1(s) A, A = [[0, 1/GJ], [-w2 rhoJ, 0]]
+            s = -w2 * rhoJ / GJ
+            r1 = np.sqrt(s) * h
+            a0 = np.cosh(r1)
+            a1 = h * _sinhc(r1)
+            T11, T12, T21, T22 = a0, a1 / GJ, -a1 * w2 * rhoJ, a0
+            iT = 1.0 / T12 if T12 != 0 else complex(np.inf, 0.0)
+            k11, k22, k12 = iT * T11, T22 * iT, -iT
+            k21 = k12
+            lt = _log(T12) * 2.0 ** m
+            for j in range(m):
+                pv = k22 + k11
+                ip = 1.0 / pv if pv != 0 else complex(np.inf, 0.0)
+                if count and pv.real < 0:
+                    neg += 2 ** (m - 1 - j)
+                XA = ip * k21
+                XB = ip * k12
+                k12n = -k12 * XB
+                k11 = k11 - k12 * XA
+                k22 = k22 - k21 * XB
+                k12 = k12n
+                k21 = k12n
+                lt += _log(pv) * 2.0 ** (m - 1 - j)
+            K[f, i, 48] = k11
+            K[f, i, 49] = k12
+            K[f, i, 50] = k21
+            K[f, i, 51] = k22
+            ld[f, i] = tot + lt
+            J0[f, i] = neg
