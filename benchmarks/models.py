@@ -1,6 +1,6 @@
 """Programmatic models for the performance benchmark (chains and branched networks).
 
-All models use the seed's steel tube and oil (PHYSICS.md sec. 3, 6) with a
+All models use the seed's steel tube and oil (docs/theory.md#field-equations, 6) with a
 small wall loss factor so that the forced response stays finite at every
 frequency.  Geometry is generic on purpose: successive elements turn by
 different angles in 3-D, so the global field matrices are dense 14x14

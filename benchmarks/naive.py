@@ -1,9 +1,9 @@
 """Naive baselines for the benchmark: what a direct port of the seed's method does.
 
-Written from PHYSICS.md, independently of pipefsi's solver code:
+Written from docs/theory.md, independently of pipefsi's solver code:
 
-* :func:`system_matrix` -- the 14x14 ``A(omega)`` of ``dS/dz = A S`` (PHYSICS.md
-  sec. 3.1-3.3, laminar friction sec. 6), typed in from the field equations.
+* :func:`system_matrix` -- the 14x14 ``A(omega)`` of ``dS/dz = A S`` (docs/theory.md
+  #field-equations, laminar friction #damping-and-friction), typed in from the field equations.
   Only the per-length section coefficients (areas, Lame compliance, complex
   moduli, Cowper's shear coefficient) are taken from
   :func:`pipefsi.elements.straight.line_properties`.
@@ -12,8 +12,8 @@ Written from PHYSICS.md, independently of pipefsi's solver code:
 * :func:`tmm_frf` -- the transfer-matrix method of the seed (Zhao, Zhang & Ji
   2016): per frequency, a Python loop over the chain multiplying field and
   point matrices, the 7 boundary conditions of the far end, a dense 7x7
-  solve.  Accurate only while ``exp(|lambda| L)`` stays small (PHYSICS.md
-  sec. 3.4);
+  solve.  Accurate only while ``exp(|lambda| L)`` stays small (docs/theory.md
+  #numerical-method);
 * :func:`dense_frf` -- the same relations assembled, per frequency, into one
   dense global system over short sub-segments (``|lambda| h <= 3``) and
   solved by ``numpy.linalg.solve``: accurate at any frequency, cost cubic in
@@ -38,7 +38,7 @@ from pipefsi.model import Model, Pipe
 
 __all__ = ["system_matrix", "tmm_frf", "dense_frf", "chain_order"]
 
-# state layout (PHYSICS.md sec. 2)
+# state layout (docs/theory.md#state-vector-and-signs)
 UX, UY, UZ, RX, RY, RZ, FX, FY, FZ, MX, MY, MZ, P, Z = range(14)
 _DOF = {"ux": 0, "uy": 1, "uz": 2, "rx": 3, "ry": 4, "rz": 5}
 _FORCE = {"fx": 0, "fy": 1, "fz": 2, "mx": 3, "my": 4, "mz": 5}
@@ -55,7 +55,7 @@ def _props(section, fluid):
 
 
 def system_matrix(section, fluid, omega: complex) -> np.ndarray:
-    """Local ``A(omega)`` (14x14) from the field equations of PHYSICS.md sec. 3."""
+    """Local ``A(omega)`` (14x14) from the field equations of docs/theory.md#field-equations."""
     p = _props(section, fluid)
     w2 = omega * omega
     A = np.zeros((14, 14), dtype=complex)
@@ -135,7 +135,7 @@ def _point(nd, fluid, omega: complex) -> tuple[np.ndarray, complex]:
     y = 0.0
     acc = nd.accumulator
     if acc is not None:
-        # Za = Rn + j w Ln + 1/(j w Ca), zeta_out = P / (j w Za)   (PHYSICS.md sec. 5)
+        # Za = Rn + j w Ln + 1/(j w Ca), zeta_out = P / (j w Za)   (docs/theory.md#point-components)
         Ca = acc.precharge_volume * (acc.precharge_pressure / acc.mean_pressure) ** (
             1.0 / acc.polytropic_index) / (acc.polytropic_index * acc.mean_pressure)
         Ln = acc.inertance(fluid)

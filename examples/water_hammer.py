@@ -1,6 +1,6 @@
 """Water hammer with FSI: Delft Problem A after instantaneous valve closure.
 
-Reservoir - 20 m steel pipe - valve (VALIDATION.md sec. 2; Tijsseling 1996),
+Reservoir - 20 m steel pipe - valve (Delft Hydraulics Problem A, docs/theory.md#references; Tijsseling 1996),
 initial velocity V0 = 1 m/s stopped at t = 0, valve anchored or free
 (``delft_a_anchored.toml``, ``delft_a_free.toml``).  The closure is a step
 of flow Q0 = pi R^2 V0 into the line at the valve.  Prints the Joukowsky
@@ -30,7 +30,7 @@ WALL_VELOCITY = {"anchored": "P@10:vz", "free": "B:vz"}   # mid-pipe / valve
 
 
 def wave_speeds(model) -> dict:
-    """Classical and coupled (Skalak/Tijsseling) wave speeds, thin wall (PHYSICS.md sec. 8)."""
+    """Classical and coupled (Skalak/Tijsseling) wave speeds, thin wall (docs/theory.md#closed-form-limits)."""
     sec = model.element("P").section
     mat, fl = sec.material, model.fluid
     R, e = sec.inner_radius, sec.thickness

@@ -1,4 +1,4 @@
-"""Shared fixtures: the seed's steel pipe and oil (PHYSICS.md sec. 3.4, 6)."""
+"""Shared fixtures: the seed's steel pipe and oil (docs/theory.md#field-equations, 6)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def oil() -> pf.Fluid:
 
 @pytest.fixture
 def steel() -> pf.Material:
-    """Steel, E = 207 GPa (the value that reproduces PHYSICS.md sec. 8's wave speeds)."""
+    """Steel, E = 207 GPa (the value that reproduces docs/theory.md#closed-form-limits's wave speeds)."""
     return pf.Material(7850.0, 2.07e11, 0.3, name="steel")
 
 

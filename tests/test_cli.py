@@ -1,4 +1,4 @@
-"""The command line: contract of MODEL_FORMAT.md, outputs, one-line errors (exit 2)."""
+"""The command line: contract of docs/model-format.md, outputs, one-line errors (exit 2)."""
 
 from __future__ import annotations
 

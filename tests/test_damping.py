@@ -12,8 +12,8 @@ from pipefsi.elements.straight import line_properties, womersley_density
 
 
 def test_womersley_density_against_mpmath():
-    """rho_v = rho_f / (1 - 2 J1(k)/(k J0(k))), k = Ri sqrt(-j omega / nu) (PHYSICS.md
-    sec. 6) evaluated by mpmath at 30 digits, from k ~ 1e-4 (Poiseuille) to
+    """rho_v = rho_f / (1 - 2 J1(k)/(k J0(k))), k = Ri sqrt(-j omega / nu) (docs/theory.md
+    #damping-and-friction) evaluated by mpmath at 30 digits, from k ~ 1e-4 (Poiseuille) to
     |k| ~ 1e3 (thin boundary layer); rtol 1e-12."""
     mp = pytest.importorskip("mpmath")
     mp.mp.dps = 30
@@ -35,7 +35,7 @@ def test_womersley_density_against_mpmath():
 
 def test_friction_column_complex_roots():
     """Closed-closed liquid column in a rigid pipe with laminar friction:
-    ``omega sqrt(rho_v(omega) / Ke) = n pi / L`` (1-D, PHYSICS.md sec. 6 with
+    ``omega sqrt(rho_v(omega) / Ke) = n pi / L`` (1-D, docs/theory.md#damping-and-friction with
     ``uz = 0``), roots by mpmath.findroot from the inviscid ones; rtol 1e-9.
 
     The wall is made rigid by a huge modulus (its axial waves are far above

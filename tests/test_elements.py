@@ -33,7 +33,7 @@ OMEGAS = 2 * np.pi * np.array([0.0, 1e-4, 0.5, 7.0, 60.0, 400.0, 1000.0, 2500.0,
 @pytest.mark.parametrize("kind", ["thick", "thin", "wave_speed", "hose", "coincident"])
 @pytest.mark.parametrize("length", [0.01, 0.2, 1.0, 3.0])
 def test_closed_form_equals_expm(kind, length, oil, steel):
-    """T(l) = expm(A l) (PHYSICS.md sec. 3): closed form vs scipy's Pade expm.
+    """T(l) = expm(A l) (docs/theory.md#field-equations): closed form vs scipy's Pade expm.
 
     Compared per decoupled block after a diagonal similarity that balances
     ``A`` (``scipy.linalg.matrix_balance``): entries of different units then
@@ -122,7 +122,7 @@ def _axial_speeds(sec, fluid):
 
 
 def test_axial_wave_speeds_skalak_seed_pipe(oil, steel):
-    """Thin wall: 1213.10 and 5156.06 m/s (PHYSICS.md sec. 8, seed pipe).
+    """Thin wall: 1213.10 and 5156.06 m/s (docs/theory.md#closed-form-limits, seed pipe).
 
     Quoted to 6 digits, so rtol 1e-6; the independent Skalak formula is matched
     to 1e-12.
@@ -137,7 +137,7 @@ def test_axial_wave_speeds_skalak_seed_pipe(oil, steel):
 
 
 def test_axial_wave_speeds_delft_problem_a():
-    """Delft Problem A, thin wall: 1024.7 and 5280.5 m/s [LIT] (VALIDATION.md sec. 2).
+    """Delft Problem A, thin wall: 1024.7 and 5280.5 m/s [LIT] (Delft Hydraulics Problem A, docs/theory.md#references).
 
     Quoted to 5 digits: rtol 5e-5.  Thick wall (Lame) vs the independent
     4-equation oracle to 1e-12.

@@ -1,10 +1,10 @@
 """Elbows, tees and point components against calculations independent of the solver.
 
 * an L-shaped line against a direct product of ``expm`` transfer matrices
-  built in this file from the equations of PHYSICS.md sec. 3 (no pipefsi
+  built in this file from the equations of docs/theory.md#field-equations (no pipefsi
   code), at low frequency where the product is accurate;
 * 3-D frames and a tee against the Hamilton finite-element oracle
-  (tests/oracles/fe_frame.py, PHYSICS.md sec. 10), Richardson-extrapolated;
+  (tests/oracles/fe_frame.py, docs/theory.md#energy-form), Richardson-extrapolated;
 * damped and rotary point components against closed forms.
 """
 
@@ -26,7 +26,7 @@ DI, WALL = 16.5e-3, 1.2e-3
 
 
 def _local_A(omega: float) -> np.ndarray:
-    """PHYSICS.md sec. 3, transcribed: dS/dz = A S in the local frame, thick wall."""
+    """docs/theory.md#field-equations, transcribed: dS/dz = A S in the local frame, thick wall."""
     Ri, Ro = DI / 2, DI / 2 + WALL
     Af, At = math.pi * Ri ** 2, math.pi * (Ro ** 2 - Ri ** 2)
     It, If = math.pi * (Ro ** 4 - Ri ** 4) / 4, math.pi * Ri ** 4 / 4
@@ -76,8 +76,8 @@ def _frame(axis):
 def test_l_shaped_line_against_expm_product():
     """L-shaped line A - B - C, both ends fixed and closed, force at the elbow B.
 
-    Independent calculation: S_B- = T1 S_A, jump F -> F - f at B (PHYSICS.md
-    sec. 5: F_right = F_left - f), S_C = T2 S_B+, with T = Q expm(A l) Q^T
+    Independent calculation: S_B- = T1 S_A, jump F -> F - f at B (docs/theory.md
+    #point-components: F_right = F_left - f), S_C = T2 S_B+, with T = Q expm(A l) Q^T
     from this file's own transcription.  Unknowns at A: F, M, P (u = theta =
     zeta = 0); conditions at C: u = theta = 0, zeta = 0.  At these low
     frequencies (|lambda| l < 4) the product loses < 3 digits: rtol 1e-8.
@@ -136,7 +136,7 @@ def _both(nodes, elements):
 def test_networks_against_hamilton_fe(case):
     """3-D tee and L-frame with full FSI vs the Hamilton FE oracle.
 
-    The oracle (PHYSICS.md sec. 10) shares no code with the transfer
+    The oracle (docs/theory.md#energy-form) shares no code with the transfer
     matrices; Richardson from n_sub = 24/48 reaches ~1e-5 on frames
     (measured by the oracle's own tests), so rtol 5e-5; counts must match
     exactly.
@@ -241,7 +241,7 @@ def test_damped_accumulator_on_column():
 
     1-D acoustics (P = A sin kz, volume flow q = j A cos(kz) / Z0) with the
     end condition q(L) = P(L) / Za, ``Za = Rn + j omega Ln + 1/(j omega Ca)``:
-    ``j Za cos(kL) - Z0 sin(kL) = 0`` (reduces to VALIDATION.md sec. 5 for
+    ``j Za cos(kL) - Z0 sin(kL) = 0`` (reduces to docs/theory.md#closed-form-limits for
     Rn = Ln = 0).  Its complex roots: the undamped ones by a sign scan, then
     continued in Rn with mpmath at 30 digits; rtol 1e-9 (exact model).
     """

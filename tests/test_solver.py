@@ -39,7 +39,7 @@ def ss_modes():
 def test_high_frequency_bending_complete_and_exact(ss_modes):
     """Seed pipe, 4 m, simply supported: every bending frequency to 2 kHz.
 
-    Reference: Timoshenko closed form (PHYSICS.md sec. 8), each frequency
+    Reference: Timoshenko closed form (docs/theory.md#closed-form-limits), each frequency
     twice (x and y planes).  Count exact; values within 1e-6 relative as the
     issue requires (measured ~1e-15: the closed-form field matrices are exact
     and the eigen-solver converges to rounding).
@@ -87,7 +87,7 @@ def _product_determinant(tube, oil, L, f):
 
 
 def test_plain_product_fails_where_solver_does_not(ss_modes):
-    """What the solver must not rely on (PHYSICS.md sec. 3.4, 7).
+    """What the solver must not rely on (docs/theory.md#field-equations, 7).
 
     The determinant of the plain transfer-matrix product finds the right
     roots at low frequency, where both are valid (agreement to 1e-6), and

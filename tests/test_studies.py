@@ -2,7 +2,7 @@
 
 References are closed forms (the decoupled liquid column ``f = n c / 2L``
 and the ``c``-independence of the clamped tube's bending modes, both exact
-for ``nu = 0``, PHYSICS.md sec. 3.3), direct calls of the analyses the
+for ``nu = 0``, docs/theory.md#field-equations), direct calls of the analyses the
 sweep wraps, and finite differences of re-solved eigenvalues.
 """
 

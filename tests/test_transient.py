@@ -2,12 +2,12 @@
 
 References, each independent of the code under test:
 
-* Delft Hydraulics benchmark Problem A (VALIDATION.md sec. 2; Tijsseling
+* Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references; Tijsseling
   1996, J. Fluids Struct. 10:109-146): the classical Joukowsky square wave
   (no Poisson coupling) in closed form, and the exact wave-front solution of
   the four-equation model with Poisson and junction coupling,
   ``tests/oracles/moc.py`` (method of characteristics on the exact
-  characteristic lattice, numpy only, written from PHYSICS.md sec. 3.3).
+  characteristic lattice, numpy only, written from docs/theory.md#field-equations).
 * A mass-spring-damper (a node with mass, spring and damper; its only pipe
   is made ~1e-9 times lighter, so it adds nothing measurable): step and
   impulse responses in closed form, half-sine and tabulated forces against
@@ -45,7 +45,7 @@ from pipefsi.timedomain.response import contour_response
 EX = Path(__file__).resolve().parents[1] / "examples"
 ANCHORED = EX / "delft_a_anchored.toml"
 FREE = EX / "delft_a_free.toml"
-V0 = 1.0                                   # m/s (VALIDATION.md sec. 2)
+V0 = 1.0                                   # m/s (Delft Hydraulics Problem A, docs/theory.md#references)
 AF = math.pi * DELFT_A.R ** 2              # flow area [m^2]
 Q0 = AF * V0                               # step of q at the valve = sudden closure
 DT, TMAX = 2e-4, 0.1                       # s: 513 contour points, ~2 s per case
@@ -61,7 +61,7 @@ RTOL_PLATEAU = 1e-3
 
 
 def _classical_c0() -> float:
-    """Korteweg wave speed without Poisson coupling, thin wall (PHYSICS.md 3.3)."""
+    """Korteweg wave speed without Poisson coupling, thin wall (docs/theory.md#field-equations)."""
     p = DELFT_A
     return math.sqrt(1 / (p.rho_f * (1 / p.K + 2 * p.R / (p.E * p.e))))
 
@@ -91,7 +91,7 @@ def no_poisson():
 
 def test_problem_a_no_poisson_joukowsky_square_wave(no_poisson):
     """Anchored valve, no Poisson coupling: the valve pressure is the classical
-    square wave +-rho c0 V0 with period 4L/c0 (Joukowsky; VALIDATION.md sec. 2:
+    square wave +-rho c0 V0 with period 4L/c0 (Joukowsky; Delft Hydraulics Problem A, docs/theory.md#references:
     rho c V0 ~ 1.025 MPa, c0 = 1025.7 m/s), on the plateaus to RTOL_PLATEAU;
     the front at 2L/c0 is at the right time (the smoothed front crosses zero
     within 0.05 dt of it: the window is symmetric, so an antisymmetric jump
@@ -156,7 +156,7 @@ def test_problem_a_poisson_coupling_against_exact_wave_fronts(valve):
     valve when it is free) against the exact wave-front solution of the
     four-equation model (tests/oracles/moc.py), on every plateau between wave
     fronts, to RTOL_PLATEAU.  The oracle's coupled speeds are the [LIT]
-    1024.7 and 5280.5 m/s of VALIDATION.md sec. 2."""
+    1024.7 and 5280.5 m/s of Delft Hydraulics Problem A, docs/theory.md#references."""
     speeds = DELFT_A.characteristics()[0]
     assert round(speeds[0], 1) == 1024.7 and round(speeds[1], 1) == 5280.5
     wall = "P@10:vz" if valve == "anchored" else "B:vz"
@@ -440,7 +440,7 @@ def test_parse_signal_and_errors(tmp_path):
 
 
 # ---------------------------------------------------------------------------
-# Command line (MODEL_FORMAT.md "transient")
+# Command line (docs/model-format.md "transient")
 # ---------------------------------------------------------------------------
 
 CLI_ARGS = ["transient", str(ANCHORED), "--excite", "B:q", "--signal", "step",

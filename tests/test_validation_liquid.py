@@ -2,16 +2,16 @@
 
 Sources (each test names its own):
 
-* PHYSICS.md sec. 3.3 (4-equation axial model),
+* docs/theory.md#field-equations (4-equation axial model),
   sec. 5 (accumulator, orifice, node rules), sec. 8 (closed-form checks);
-* VALIDATION.md sec. 1 (code_aster FDLL200),
+* docs/theory.md#references (code_aster FDLL200),
   sec. 2 (Delft Hydraulics benchmark "Problem A", Tijsseling 1996/2003),
   sec. 5 (closed forms: accumulator on a column, rigid-pipe networks);
 * the closed-form oracles of tests/oracles/closed_forms.py (complete root
   finding at 30+ digits, no code shared with src/);
 * an independent calculation for the Delft pipe (pipefsi.verify.references,
   shared with ``pipefsi verify``, no code shared with the solver): the 4x4 axial
-  block of PHYSICS.md sec. 3.3 in the variables (uz, w, N, P), exponentiated
+  block of docs/theory.md#field-equations in the variables (uz, w, N, P), exponentiated
   with ``mpmath.expm`` at 30 digits, boundary determinants bracketed on a
   fine double-precision scan and polished with ``mpmath.findroot``; forced
   responses from the same matrices by a 2x2 solve.
@@ -19,7 +19,7 @@ Sources (each test names its own):
 Model equivalence.  The closed forms are for rigid pipes or for the axial
 block alone.  "Rigid" is modelled *exactly*, not approximately: Poisson ratio
 0 and a given wave speed decouple the liquid from the wall inside every pipe
-(alpha = 0, Ke = rho_f c^2, PHYSICS.md sec. 3.3), and every node where a
+(alpha = 0, Ke = rho_f c^2, docs/theory.md#field-equations), and every node where a
 junction force can act (closed ends, tees, area changes, orifices) is fixed,
 so the wall never moves the liquid.  The wall is then given a very high
 modulus only to push the (decoupled) structural modes out of the band, which
@@ -52,8 +52,8 @@ from oracles.closed_forms import (  # noqa: E402
     liquid_column_frequencies,
     orifice_between_columns_frequencies,
 )
-# the independent 30-digit transfer matrix of the Delft pipe (PHYSICS.md
-# sec. 3.3), shared with ``pipefsi verify`` (pipefsi.verify.references)
+# the independent 30-digit transfer matrix of the Delft pipe (docs/theory.md
+# #field-equations), shared with ``pipefsi verify`` (pipefsi.verify.references)
 from oracles.closed_forms import (  # noqa: E402
     DELFT_A as DELFT,
     delft_problem_a_frequencies as _delft_roots,
@@ -64,7 +64,7 @@ RTOL_EXACT = 1e-8
 ALL = "all"
 LATERAL = ["ux", "uy", "rx", "ry", "rz"]     # everything but the axial translation
 
-OIL = dict(rho=870.0, K=1.4e9)               # the seed's oil (PHYSICS.md sec. 6)
+OIL = dict(rho=870.0, K=1.4e9)               # the seed's oil (docs/theory.md#damping-and-friction)
 C_LIQ = 1200.0                                # given liquid wave speed [m/s]
 
 
@@ -129,7 +129,7 @@ def test_liquid_column_single_pipe(ends, oil):
     """Liquid column in a rigid pipe: closed-closed n c/(2L), open-closed
     (either order) (2n-1) c/(4L).
 
-    Source: PHYSICS.md sec. 8; oracle ``liquid_column_frequencies``.
+    Source: docs/theory.md#closed-form-limits; oracle ``liquid_column_frequencies``.
     Model: one pipe, nu = 0, wave speed 1200 m/s, wall fixed at both ends.
     Every mode in band must be a liquid mode and match -> RTOL_EXACT.
     """
@@ -147,7 +147,7 @@ def test_liquid_column_single_pipe(ends, oil):
 def test_liquid_column_steel_wall(oil):
     """Liquid column closed-closed in a real steel pipe (nu = 0, given c).
 
-    Source: PHYSICS.md sec. 8 (n c/(2L)); oracle ``liquid_column_frequencies``.
+    Source: docs/theory.md#closed-form-limits (n c/(2L)); oracle ``liquid_column_frequencies``.
     With nu = 0 and the wall axially fixed at both ends (fixed = "all") the
     liquid is decoupled from the wall, so the liquid-kind modes are exactly
     n c/(2L) while bending, axial and torsion modes of the wall appear in
@@ -170,7 +170,7 @@ def test_liquid_column_chain_of_elements(ends, oil):
     """The same column split into four pipes of unequal length (0.3, 0.9,
     0.5, 0.3 m) through free intermediate nodes.
 
-    Source: PHYSICS.md sec. 8 and sec. 5 (node rules: u, theta, P equal,
+    Source: docs/theory.md#closed-form-limits and sec. 5 (node rules: u, theta, P equal,
     forces and liquid volume balanced); oracle ``liquid_column_frequencies``.
     The intermediate nodes are *not* restrained: in a straight chain of one
     section there is no junction force, so the result must not change.
@@ -194,7 +194,7 @@ def test_liquid_column_chain_of_elements(ends, oil):
 def test_fdll200(oil):
     """code_aster FDLL200: clamped/free liquid-filled pipe, axial FSI.
 
-    Source: VALIDATION.md sec. 1 (code_aster validation manual, FDLL200):
+    Source: docs/theory.md#references (code_aster validation manual, FDLL200):
     L = 1 m, Ro = 0.1 m, Ri = 0.09 m, E = 1e10 Pa, rho_t = 1e4 kg/m^3, no
     Poisson coupling, rho_f = 1000 kg/m^3, liquid wave speed 1000 m/s
     including wall compliance (given wave speed); end A clamped + reservoir,
@@ -239,8 +239,8 @@ def test_fdll200(oil):
 def test_accumulator_on_column(acc, oil):
     """Reservoir at z = 0, gas accumulator (compliance C) at the closed end z = L.
 
-    Source: VALIDATION.md sec. 5 (cos kL - (w C rho_f c/Af) sin kL = 0) and
-    PHYSICS.md sec. 5 (Ca = Vg/(n p), Vg = V0 (p0/p)^(1/n), n = 1.4);
+    Source: docs/theory.md#closed-form-limits (cos kL - (w C rho_f c/Af) sin kL = 0) and
+    docs/theory.md#point-components (Ca = Vg/(n p), Vg = V0 (p0/p)^(1/n), n = 1.4);
     oracle ``accumulator_on_column_frequencies`` with C computed here from
     the gas law (not from the solver).  No neck (Ln = Rn = 0); the
     accumulator's body mass sits on a fixed node and does nothing.
@@ -293,8 +293,8 @@ def test_tee_two_identical_closed_branches(oil):
     branch (0.7 m, d = 30 mm), branch pipes pointing both into and out of the
     junction.
 
-    Source: VALIDATION.md sec. 5 (sum of branch admittances = 0) and
-    PHYSICS.md sec. 5 (tee = node rule with three ends); oracle
+    Source: docs/theory.md#closed-form-limits (sum of branch admittances = 0) and
+    docs/theory.md#point-components (tee = node rule with three ends); oracle
     ``branched_network_frequencies``, which also returns the modes the
     secular equation hides (P_J = 0 at the shared poles of the identical
     branches: k l = (n + 1/2) pi, here 230.77, 692.31, 1153.85 Hz).
@@ -318,7 +318,7 @@ def test_cross_with_triple_roots(oil):
     """Cross: three identical closed branches (0.9 m, d = 20 mm) and an open
     branch of twice their length (1.8 m, d = 30 mm).
 
-    Source: VALIDATION.md sec. 5, oracle ``branched_network_frequencies``.
+    Source: docs/theory.md#closed-form-limits, oracle ``branched_network_frequencies``.
     The open branch's poles (k l_o = n pi) coincide with the closed branches'
     (k l = (n + 1/2) pi), so four branches share a pole: triple roots at
     333.33 and 1000 Hz (P_J = 0, 3 independent branch modes).  The solver
@@ -341,8 +341,8 @@ def test_cross_with_triple_roots(oil):
 def test_area_change_in_line(oil):
     """Closed-closed line with an area change (d 20 mm -> 40 mm) at an anchored node.
 
-    Source: VALIDATION.md sec. 5 (a two-branch junction: the admittances of
-    both closed branches sum to zero) and PHYSICS.md sec. 5 (area change is
+    Source: docs/theory.md#closed-form-limits (a two-branch junction: the admittances of
+    both closed branches sum to zero) and docs/theory.md#point-components (area change is
     handled by the node rule; the pressure force P (Af1 - Af2) goes into the
     anchor); oracle ``branched_network_frequencies``.  RTOL_EXACT.
     """
@@ -375,7 +375,7 @@ MAX_ZETA = 0.3
 
 def _orifice_model(fluid, ends, R, Lo, *, anchor_both=False):
     """Column 1 A->B, orifice B->C (same position), column 2 C->D.  The
-    orifice is a massless rigid body (PHYSICS.md sec. 5): anchoring B holds C
+    orifice is a massless rigid body (docs/theory.md#point-components): anchoring B holds C
     as well, so C is left free unless ``anchor_both``."""
     sec = _rigid_section(0.02)
     L1, L2 = ORIFICE_L1, ORIFICE_L2
@@ -403,7 +403,7 @@ def test_orifice_between_columns(case, oil):
     """Complex natural frequencies of two liquid columns joined by an orifice
     of impedance Zo = R + j w Lo.
 
-    Source: PHYSICS.md sec. 5 (orifice: P_out = P_in - Zo j w zeta) and
+    Source: docs/theory.md#point-components (orifice: P_out = P_in - Zo j w zeta) and
     sec. 6 (damped modes: f = Re(w)/2pi, damping ratio); oracle
     ``orifice_between_columns_frequencies`` (argument principle, complete).
     pipefsi reports omega (decaying: Im > 0), f = Re(omega)/2pi and
@@ -428,7 +428,7 @@ def test_orifice_between_columns(case, oil):
 def test_orifice_with_both_nodes_anchored(oil):
     """Same model with *both* orifice nodes anchored (fixed = "all").
 
-    Source: PHYSICS.md sec. 5 (orifice = massless rigid body; all but P
+    Source: docs/theory.md#point-components (orifice = massless rigid body; all but P
     continuous).  Anchoring C in addition to B is redundant but physically
     the same system, so the frequencies must equal the oracle's (RTOL_EXACT).
     (A restraint repeated across the rigid orifice once made the global
@@ -472,10 +472,10 @@ def test_delft_problem_a_natural_frequencies(valve):
     """Delft Hydraulics benchmark Problem A (thin-wall 4-equation model):
     reservoir - 20 m pipe - closed valve, anchored or axially free.
 
-    Source: VALIDATION.md sec. 2 (Tijsseling 1996 review, J. Fluids Struct.
+    Source: docs/theory.md#references (Tijsseling 1996 review, J. Fluids Struct.
     10:109-146; Tijsseling 2003) for the data; the reference values are the
     independent 30-digit transfer-matrix calculation (references)
-    (PHYSICS.md sec. 3.3, thin-wall coefficients At = 2 pi Ri e,
+    (docs/theory.md#field-equations, thin-wall coefficients At = 2 pi Ri e,
     alpha = nu Ri/(E e), 1/Ke = 1/K + 2 Ri/(E e)).  A sign-change scan with
     3000 points (step 0.05 Hz; roots are >= 9 Hz apart) brackets every root.
 
@@ -494,8 +494,8 @@ def test_delft_problem_a_natural_frequencies(valve):
 def test_delft_wave_speeds_closed_closed(wall):
     """The two coupled axial wave speeds of the Delft pipe as mode spacings.
 
-    Source: VALIDATION.md sec. 2: thin-wall coupled wave speeds 1024.7 and
-    5280.5 m/s [LIT]; PHYSICS.md sec. 3.3 (thick/Lame option); oracle
+    Source: Delft Hydraulics Problem A, docs/theory.md#references: thin-wall coupled wave speeds 1024.7 and
+    5280.5 m/s [LIT]; docs/theory.md#field-equations (thick/Lame option); oracle
     ``axial_4eq_wave_speeds``.  With *both* ends closed and anchored,
     uz = 0 and w = 0 at both ends, so each eigen-combination of (uz, w) of
     the 4-equation model has Dirichlet ends on its own: the natural
@@ -523,7 +523,7 @@ def test_delft_problem_a_frequency_response(valve):
     independent 30-digit transfer-matrix solution, including points 1e-4
     (relative) beside the first three axial natural frequencies (the peaks).
 
-    Source: VALIDATION.md sec. 2 (data), PHYSICS.md sec. 3.3 (model), sec. 5
+    Source: docs/theory.md#references (data), docs/theory.md#field-equations (model), sec. 5
     (node rule: external force F = Fz(L) on the valve; support reaction at an
     anchor = Fz(L)) and sec. 6 (pressure excitation at an open end).
     Anchored valve: unit pressure at the reservoir ("A:p"); responses valve

@@ -3,16 +3,16 @@ tip masses, the beam-vs-shell reference of code_aster and static limits.
 
 Every test names its source in the docstring; the sources are
 
-* PHYSICS.md sec. 3.1-3.2 (field equations) and
+* docs/theory.md#field-equations (field equations) and
   sec. 8 (closed-form checks);
-* VALIDATION.md sec. 3 (Thomson, Theory of
+* docs/theory.md#references (Thomson, Theory of
   Vibration with Applications, App. D) and sec. 4 (code_aster validation
   manual V2.02.153, shell reference of a thin straight pipe);
 * the closed-form oracles of tests/oracles/closed_forms.py (written from the
   same documents, sharing no code with src/);
 * an independent transfer-matrix calculation (pipefsi.verify.references,
   shared with ``pipefsi verify``, no code shared with the solver): the 4x4
-  lateral block of PHYSICS.md sec. 3.1 transcribed directly, exponentiated
+  lateral block of docs/theory.md#field-equations transcribed directly, exponentiated
   with ``mpmath.expm`` at 30 significant digits, the boundary determinant
   bracketed on a fine double-precision scan and polished with
   ``mpmath.findroot``.  It is exact Timoshenko theory (no discretisation), so
@@ -44,7 +44,7 @@ from oracles.closed_forms import (  # noqa: E402
     timoshenko_ss_frequencies,
     torsion_fixed_fixed_frequencies,
 )
-# the independent exact Timoshenko transfer matrix (PHYSICS.md sec. 3.1),
+# the independent exact Timoshenko transfer matrix (docs/theory.md#field-equations),
 # shared with ``pipefsi verify`` (pipefsi.verify.references)
 from oracles.closed_forms import (  # noqa: E402
     beam_properties as _props,
@@ -96,7 +96,7 @@ def _assert_slender_limit(f_t, f_e, eps):
 
     ``drop = 1 - f_T/f_E`` must be positive and equal eps/2 up to the
     second-order remainder c eps^2.  For pinned ends the exact closed form
-    (PHYSICS.md sec. 8) gives c = -0.44 here; for the other ends, and with a
+    (docs/theory.md#closed-form-limits) gives c = -0.44 here; for the other ends, and with a
     tip mass, the exact transfer matrix gives c = -0.38 .. -0.42.  The bound
     |drop - eps/2| <= eps^2 is a factor ~2.5 above the remainder and, with
     eps ~ 1e-4 .. 2e-2 for this pipe, 50 .. 5000 times tighter than the drop
@@ -138,7 +138,7 @@ SLENDER_L = 2.0
 def test_torsion_fixed_fixed(water):
     """Torsion of a pipe fixed at both ends: f_n = (n/2L) sqrt(G/rho_t).
 
-    Source: PHYSICS.md sec. 8 (from sec. 3.2; the liquid takes no part),
+    Source: docs/theory.md#closed-form-limits (from sec. 3.2; the liquid takes no part),
     oracle ``torsion_fixed_fixed_frequencies``.  G is given explicitly and
     differs from E/(2(1+nu)), so the test also checks which modulus is used.
     Exact closed form -> RTOL_EXACT.
@@ -160,7 +160,7 @@ def test_torsion_fixed_fixed(water):
 # 8. Thomson beams: Euler limit and exact Timoshenko
 # ---------------------------------------------------------------------------
 
-THOMSON = {  # VALIDATION.md sec. 3 (Thomson, App. D), beta_n L, 4 decimals
+THOMSON = {  # docs/theory.md#references (Thomson, App. D), beta_n L, 4 decimals
     "clamped-clamped": (4.7300, 7.8532, 10.9956),
     "clamped-free": (1.8751, 4.6941, 7.8548),
     "pinned-pinned": (math.pi, 2 * math.pi, 3 * math.pi),
@@ -177,15 +177,15 @@ def test_thomson_beams(ends, water, slender):
     """First three bending frequencies (each a double root) of a slender
     water-filled steel pipe for the three end conditions of Thomson's table.
 
-    Sources: VALIDATION.md sec. 3 (Thomson, Theory of Vibration with
+    Sources: docs/theory.md#references (Thomson, Theory of Vibration with
     Applications, App. D: beta_n L), oracle ``euler_beta_L`` for the full
-    precision eigenvalues, PHYSICS.md sec. 8 (Timoshenko simply supported,
+    precision eigenvalues, docs/theory.md#closed-form-limits (Timoshenko simply supported,
     oracle ``timoshenko_ss_frequencies``) and the independent exact
-    Timoshenko transfer matrix (references, PHYSICS.md sec. 3.1).
+    Timoshenko transfer matrix (references, docs/theory.md#field-equations).
 
     Checks: (a) every bending frequency is a double root (x and y planes);
     (b) the solver equals exact Timoshenko theory to RTOL_EXACT (for
-    pinned-pinned additionally the closed form of PHYSICS.md sec. 8);
+    pinned-pinned additionally the closed form of docs/theory.md#closed-form-limits);
     (c) Timoshenko lies *below* Euler-Bernoulli by the amount slenderness
     explains: 1 - f_T/f_E = eps_n/2 + O(eps_n^2), eps_n the first-order shear
     + rotary-inertia correction of the Euler mode (``_first_order_drop``),
@@ -226,7 +226,7 @@ def test_thomson_beams(ends, water, slender):
 
 # Source table (code_aster validation manual V2.02.153, Tab. 1, m = 1, n = 1,
 # Haar-wavelet solution of Goldenveizer-Novozhilov shell theory), Hz.
-# NOTE: VALIDATION.md sec. 4 calls the 415.756 Hz column "clamped-free"; in
+# NOTE: code_aster V2.02.153, docs/theory.md#references calls the 415.756 Hz column "clamped-free"; in
 # the source it is "SF: one end free and the other in simple support".  A
 # clamped-free (cantilever) first bending mode of this pipe is ~98.5 Hz
 # (Euler 100.2 Hz), so 415.756 Hz cannot be a clamped-free value; it agrees
@@ -238,12 +238,12 @@ SHELL_REF = {
     "clamped-pinned": (391.746, "all", PINNED_LAT, "clamped", "pinned"),
     "clamped-clamped": (559.562, "all", "all", "clamped", "clamped"),
 }
-SHELL_TOL = {"clamped-pinned": 0.03}  # VALIDATION.md sec. 4: "about 1 % (3 % for C-SS)"
+SHELL_TOL = {"clamped-pinned": 0.03}  # code_aster V2.02.153, docs/theory.md#references: "about 1 % (3 % for C-SS)"
 
 # Known deviation (reported, tolerance not changed): for clamped-simply
 # supported the Timoshenko beam -- which the solver reproduces exactly, see the
 # first assertion of the test -- is +3.26 % above the shell value, beyond the
-# "about 3 %" of VALIDATION.md sec. 4.
+# "about 3 %" of code_aster V2.02.153, docs/theory.md#references.
 _KNOWN_BEAM_VS_SHELL = {"clamped-pinned"}
 
 
@@ -262,14 +262,14 @@ def _empty_pipe():
 def test_code_aster_shell_reference(ends, record_property):
     """First beam-bending frequency of a thin straight empty pipe vs shell theory.
 
-    Source: code_aster validation manual V2.02.153 (VALIDATION.md sec. 4),
+    Source: code_aster validation manual V2.02.153 (code_aster V2.02.153, docs/theory.md#references),
     reference from Goldenveizer-Novozhilov shell theory (Haar wavelets).
 
     1. The solver's value must be exact Timoshenko theory (independent
-       transfer matrix of the references, PHYSICS.md sec. 3.1) to RTOL_EXACT: this
+       transfer matrix of the references, docs/theory.md#field-equations) to RTOL_EXACT: this
        separates solver errors from the beam-vs-shell modelling difference.
     2. A Timoshenko beam lands within about 1 % (3 % for clamped-simply
-       supported) of the shell value according to VALIDATION.md; the actual
+       supported) of the shell value according to the source; the actual
        relative differences are printed and recorded (junit property
        ``shell_rel_diff``), not tuned away.  Measured: FF +0.029 %,
        SF +0.646 %, SS -0.159 %, CS +3.263 %, CC -0.673 %.  CS exceeds the
@@ -292,7 +292,7 @@ def test_code_aster_shell_reference(ends, record_property):
     if ends in _KNOWN_BEAM_VS_SHELL and abs(rel) >= tol:
         pytest.xfail(f"{ends}: Timoshenko beam {f_b[0]:.3f} Hz (exact Timoshenko, checked) vs "
                      f"shell {f_ref} Hz: {100 * rel:+.3f} %, beyond the stated {100 * tol:g} % "
-                     "of VALIDATION.md sec. 4 (beam model vs shell, not a solver error)")
+                     "of docs/theory.md#references (beam model vs shell, not a solver error)")
     assert abs(rel) < tol, (f_b[0], f_ref, rel)
 
 
@@ -304,7 +304,7 @@ def test_code_aster_shell_reference(ends, record_property):
 def test_cantilever_tip_mass(mass_ratio, water, slender):
     """Slender cantilever with a point mass M = mu m L at the free end.
 
-    Sources: PHYSICS.md sec. 8 ("mass on the end of a pipe") and sec. 5
+    Sources: docs/theory.md#closed-form-limits ("mass on the end of a pipe") and sec. 5
     (concentrated mass f = w^2 m_c u); oracle
     ``cantilever_tip_mass_frequencies`` (Euler-Bernoulli, Blevins Tab. 8-8);
     independent exact Timoshenko transfer matrix (references) with the same
@@ -344,7 +344,7 @@ def test_cantilever_tip_mass(mass_ratio, water, slender):
 
 @pytest.fixture(scope="module")
 def seed_pipe():
-    """The seed's steel pipe and oil (PHYSICS.md sec. 3.4, 6)."""
+    """The seed's steel pipe and oil (docs/theory.md#field-equations, 6)."""
     oil = pf.Fluid(870.0, 1.4e9)
     steel = pf.Material(7850.0, 2.07e11, 0.3)
     return oil, pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
@@ -367,7 +367,7 @@ def _static(seed_pipe, excite, respond, fluid_a="closed"):
 def test_static_tip_force_lateral(seed_pipe):
     """Lateral tip force on a cantilever: delta = F L^3/(3 E It) + F L/(kappa G At).
 
-    Source: Timoshenko beam statics (PHYSICS.md sec. 3.1 with w = 0:
+    Source: Timoshenko beam statics (docs/theory.md#field-equations with w = 0:
     Fy = F constant, Mx = -F (L - z), bending + shear compliance).  Both
     lateral directions.  Exact -> RTOL_EXACT.
     """
@@ -386,7 +386,7 @@ def test_static_tip_force_lateral(seed_pipe):
 def test_static_tip_force_axial_open_root(seed_pipe):
     """Axial tip force, liquid open to a reservoir at the clamped root.
 
-    Source: PHYSICS.md sec. 3.3 at w = 0: P' = 0 and P(0) = 0 give P = 0 in
+    Source: docs/theory.md#field-equations at w = 0: P' = 0 and P(0) = 0 give P = 0 in
     the whole line, so N = Fz + Af P = F and uz' = N/(E At) - alpha P = F/(E At):
     delta = F L/(E At) exactly, whatever the Poisson ratio (here 0.3).
     """
@@ -404,7 +404,7 @@ def test_static_tip_force_axial_open_root(seed_pipe):
 def test_static_tip_force_axial_closed_ends(seed_pipe):
     """Axial tip force on a cantilever closed at both ends (trapped liquid).
 
-    Source: PHYSICS.md sec. 3.3 at w = 0, derived here.  P' = 0 so P is
+    Source: docs/theory.md#field-equations at w = 0, derived here.  P' = 0 so P is
     uniform; N = F + Af P (total force F at the free cap); both caps closed
     (zeta(0) = zeta(L) = 0) means int (w' - uz') dz = 0:
         (alpha/Af - 1/(E At)) (F + Af P) + (alpha - 1/Ke) P = 0
@@ -431,7 +431,7 @@ def test_static_tip_force_axial_closed_ends(seed_pipe):
 def test_static_tip_moment_torsion(seed_pipe):
     """Torque at the free end of a cantilever: theta = T L/(G J), J = 2 It.
 
-    Source: PHYSICS.md sec. 3.2 at w = 0.  Exact -> RTOL_EXACT.
+    Source: docs/theory.md#field-equations at w = 0.  Exact -> RTOL_EXACT.
     """
     oil, sec, H = _static(seed_pipe, "B:mz", "B:rz")
     p = _props(sec, oil)

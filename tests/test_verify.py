@@ -109,7 +109,7 @@ def test_cases_are_well_formed():
         assert c.kind in ("verification", "validation") and c.source and c.title
         assert c.plot is not None, c.name
     assert any(c.fast for c in vc.CASES) and not all(c.fast for c in vc.CASES)
-    # every closed form and reference of PHYSICS.md sec. 8 / VALIDATION.md has a case
+    # every closed form and reference of docs/theory.md#closed-form-limits and its references has a case
     for n in ["liquid_column_cc", "liquid_column_oc", "seed_pipe_wave_speeds",
               "delft_wave_speeds", "delft_korteweg", "delft_a_anchored", "delft_a_free",
               "fdll200", "torsion_fixed_fixed", "beam_pinned_pinned", "beam_clamped_clamped",

@@ -2,7 +2,7 @@
 
 A thin shell over the public functions: it parses arguments, loads the
 model file, calls the analysis, prints a table (or the JSON contract of
-MODEL_FORMAT.md) and saves results and plots.  Every user error ends with
+docs/model-format.md) and saves results and plots.  Every user error ends with
 exit status 2 and one line on stderr; ``--debug`` shows the traceback.
 """
 

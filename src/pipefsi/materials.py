@@ -1,6 +1,6 @@
 """Fluid, wall material and pipe cross-section (frozen dataclasses, SI units).
 
-Symbols used in formulas (PHYSICS.md sec. 3) and their public names:
+Symbols used in formulas (docs/theory.md#field-equations) and their public names:
 
 ==========  ==========================  ======
 symbol      attribute                   unit
@@ -55,7 +55,7 @@ class Fluid:
         Dynamic viscosity [Pa s]; 0 (default) is inviscid.
     friction : {"laminar", "none"}
         Wall friction model when ``viscosity > 0``: the exact laminar,
-        frequency-dependent (Womersley) model of PHYSICS.md sec. 6
+        frequency-dependent (Womersley) model of docs/theory.md#damping-and-friction
         (default), or none.
     loss_factor : float, optional
         Loss factor of the bulk modulus, ``K (1 + j eta)``; with the same
@@ -168,7 +168,7 @@ def cowper_shear_coefficient(inner_radius: float, outer_radius: float, nu: float
     """Cowper's Timoshenko shear coefficient of a hollow circle.
 
     ``kappa = 6(1+nu)(1+m^2)^2 / ((7+6nu)(1+m^2)^2 + (20+12nu) m^2)``, ``m = Ri/Ro``
-    (Cowper 1966; PHYSICS.md sec. 3).
+    (Cowper 1966; docs/theory.md#field-equations).
     """
     m2 = (inner_radius / outer_radius) ** 2
     return 6 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
@@ -191,7 +191,7 @@ class Section:
         Measured liquid wave speed in this line [m/s]; overrides the
         effective bulk modulus, ``Ke = rho_f c^2``.
     wall : {"thick", "thin"}
-        Axial-block formulas (PHYSICS.md sec. 3.3): Lame thick-wall (default)
+        Axial-block formulas (docs/theory.md#field-equations): Lame thick-wall (default)
         or Tijsseling's thin-wall form (``At = 2 pi Ri e`` in the axial block).
     name : str, optional
         Label used in messages.
@@ -292,7 +292,7 @@ class Section:
 
     # axial (4-equation) coefficients --------------------------------------
     def axial_coefficients(self, fluid: Fluid) -> tuple[float, complex, complex, complex]:
-        """Coefficients of the axial block (PHYSICS.md sec. 3.3 and 4).
+        """Coefficients of the axial block (docs/theory.md#field-equations and 4).
 
         Returns
         -------

@@ -159,7 +159,7 @@ class Pipe:
 class Hose(Pipe):
     """Straight hose: a pipe whose wall is orthotropic, soft and lossy.
 
-    Same field equations as :class:`Pipe` (PHYSICS.md sec. 4): the section's
+    Same field equations as :class:`Pipe` (docs/theory.md#field-equations): the section's
     material carries the axial modulus, the hoop modulus, the shear modulus
     and the loss factor; a measured wave speed may be given on the section.
     """

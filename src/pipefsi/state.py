@@ -27,7 +27,7 @@ Conventions
   an element's field matrix is evaluated in its local frame (``ez`` along the
   axis from its start node to its end node) and rotated with
   :func:`frame_rotation`.
-* Node rules (PHYSICS.md sec. 5): displacements, rotations and pressure are
+* Node rules (docs/theory.md#point-components): displacements, rotations and pressure are
   equal at all ends meeting at a node; ``sum_start F(0) - sum_end F(l) + f = 0``
   (same for moments), ``sum_end zeta(l) - sum_start zeta(0) - zeta_out = 0``,
   with ``f`` the external force on the node and ``zeta_out`` the liquid volume

@@ -1,6 +1,6 @@
 """Independent finite-element oracle for liquid-filled pipe frames.
 
-This module discretises the energy form of PHYSICS.md section 10 (Hamilton's
+This module discretises the energy form of docs/theory.md#energy-form (Hamilton's
 principle) with linear finite elements.  It shares no code path with the
 transfer-matrix solver in ``src/pipefsi`` and imports nothing from it: its
 only purpose is to give tests an independent second opinion.
@@ -162,7 +162,7 @@ class SectionProperties:
 
     @property
     def axial_compliance(self) -> np.ndarray:
-        """Return ``C`` with ``[uz', w'] = C [N, q]`` (PHYSICS.md sec. 10)."""
+        """Return ``C`` with ``[uz', w'] = C [N, q]`` (docs/theory.md#energy-form)."""
         return np.array(
             [
                 [1.0 / (self.E * self.At_axial), self.alpha / self.Af],

@@ -1,10 +1,10 @@
 """Exact wave-front solution of the four-equation axial model (test oracle).
 
-Independent of pipefsi: written from PHYSICS.md sec. 3.3 (thin-wall
-coefficients, Tijsseling's form) and VALIDATION.md sec. 2 (Delft Problem A)
+Independent of pipefsi: written from docs/theory.md#field-equations (thin-wall
+coefficients, Tijsseling's form) and docs/theory.md#references (Delft Problem A)
 with numpy only; it shares no code with ``src/``.
 
-Model.  Time-domain form of the axial block of PHYSICS.md sec. 3.3
+Model.  Time-domain form of the axial block of docs/theory.md#field-equations
 (``j omega -> d/dt``), in y = (V, P, v, N): liquid velocity, pressure, wall
 axial velocity, wall axial force (tension positive)::
 
@@ -104,7 +104,7 @@ class AxialPipe:
         return lam[order], S[:, order]
 
 
-#: Delft Hydraulics benchmark Problem A (VALIDATION.md sec. 2)
+#: Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references)
 DELFT_A = AxialPipe(L=20.0, R=0.3985, e=0.008, E=210e9, nu=0.3, rho_t=7900.0,
                     K=2.1e9, rho_f=1000.0)
 

@@ -1,7 +1,7 @@
 """Tests of the closed-form oracles in closed_forms.py.
 
 Each oracle is checked against (a) the numbers quoted in
-VALIDATION.md or PHYSICS.md, (b) limiting cases, and (c) for the
+docs/theory.md or its published references, (b) limiting cases, and (c) for the
 transcendental problems, an independent brute-force discretisation written
 here (finite elements of the 1-D wave equation / Euler beam) that shares no
 code with the oracle.  Tolerances are justified next to each assertion.
@@ -27,9 +27,9 @@ except ImportError:  # run as a plain script / from this folder
 # data
 # ---------------------------------------------------------------------------
 
-# seed pipe (PHYSICS sec. 8, VALIDATION sec. 5): steel, oil
+# seed pipe (docs/theory.md#closed-form-limits, docs/theory.md#closed-form-limits): steel, oil
 SEED = dict(Ri=8.25e-3, e=1.2e-3, nu=0.3, rho_t=7850.0, K=1.4e9, rho_f=870.0)
-# Delft Hydraulics Problem A (VALIDATION sec. 2)
+# Delft Hydraulics Problem A (Delft Hydraulics Problem A, docs/theory.md#references)
 DELFT = dict(Ri=0.3985, e=8e-3, E=210e9, nu=0.3, rho_t=7900.0, K=2.1e9, rho_f=1000.0)
 
 AF = 1e-4       # m^2, generic flow area for liquid-network tests
@@ -107,7 +107,7 @@ def _richardson(fc, ff):
 # ---------------------------------------------------------------------------
 
 def test_skalak_seed_pipe_E207():
-    """PHYSICS sec. 8 / VALIDATION sec. 5 quote 1213.10 and 5156.06 m/s for the
+    """docs/theory.md#closed-form-limits / docs/theory.md#closed-form-limits quote 1213.10 and 5156.06 m/s for the
     seed pipe. They are reproduced by E = 207 GPa (the seed's steel, also its
     Table 4 middle value) with rho_t = 7850, to the quoted 2 decimals
     (tolerance 0.005 m/s = half a unit in the last quoted digit)."""
@@ -125,7 +125,7 @@ def test_skalak_seed_pipe_E210_does_not_match():
 
 
 def test_skalak_delft_problem_A():
-    """VALIDATION sec. 2 [LIT]: 1024.7 and 5280.5 m/s (quoted to 0.1 m/s, so
+    """Delft Hydraulics Problem A, docs/theory.md#references [LIT]: 1024.7 and 5280.5 m/s (quoted to 0.1 m/s, so
     tolerance 0.05); Korteweg 1025.7 m/s."""
     cF, cS = cf.skalak_wave_speeds(**DELFT)
     assert abs(cF - 1024.7) < 0.05
@@ -149,7 +149,7 @@ def test_skalak_no_poisson_limit():
 
 @pytest.mark.parametrize("pipe", [dict(SEED, E=207e9), DELFT])
 def test_4eq_thin_equals_skalak(pipe):
-    """PHYSICS 3.3: the thin option must reproduce the literature exactly;
+    """docs/theory.md#field-equations: the thin option must reproduce the literature exactly;
     both are computed at 40 digits, so agreement to 1e-14 (double rounding)."""
     Ro = pipe["Ri"] + pipe["e"]
     a = cf.axial_4eq_wave_speeds(pipe["Ri"], Ro, pipe["E"], pipe["nu"], pipe["rho_t"],
@@ -159,7 +159,7 @@ def test_4eq_thin_equals_skalak(pipe):
 
 
 def test_4eq_thick_vs_thin_delft():
-    """PHYSICS 3.3: thick and thin differ 'by about 0.4 % for Ri/e = 50'.
+    """docs/theory.md#field-equations: thick and thin differ 'by about 0.4 % for Ri/e = 50'.
     Delft Ri/e = 49.8: fluid-like speed differs by 0.40 % (thick is slower),
     structural speed by 0.04 %."""
     Ro = DELFT["Ri"] + DELFT["e"]
@@ -173,7 +173,7 @@ def test_4eq_thick_vs_thin_delft():
 
 
 def _axial_A(omega, Ri, Ro, E, nu, rho_t, K, rho_f):
-    """4x4 field matrix of PHYSICS 3.3 in the recommended state (uz, Fz, P, zeta),
+    """4x4 field matrix of docs/theory.md#field-equations in the recommended state (uz, Fz, P, zeta),
     transcribed line by line (thick wall)."""
     Af = math.pi * Ri ** 2
     At = math.pi * (Ro ** 2 - Ri ** 2)
@@ -195,7 +195,7 @@ def _axial_A(omega, Ri, Ro, E, nu, rho_t, K, rho_f):
 
 
 def test_4eq_speeds_equal_eigenvalues_of_field_matrix():
-    """PHYSICS 3.3: eigenvalues of the field matrix are +-j omega/c. The 4x4
+    """docs/theory.md#field-equations: eigenvalues of the field matrix are +-j omega/c. The 4x4
     is assembled independently of the 2x2 reduction in the oracle; numpy's
     eig on a matrix with entries spanning 1e-12..1e8 is good to ~1e-9."""
     p = dict(Ri=8.25e-3, Ro=9.45e-3, E=207e9, nu=0.3, rho_t=7850.0, K=1.4e9, rho_f=870.0)
@@ -233,7 +233,7 @@ def test_cowper_limits():
 
 
 def test_euler_beta_L_table():
-    """VALIDATION sec. 3 (Thomson App. D), quoted to 4 decimals (tol 5e-5)."""
+    """docs/theory.md#references (Thomson App. D), quoted to 4 decimals (tol 5e-5)."""
     tab = {
         "clamped-clamped": [4.7300, 7.8532, 10.9956],
         "free-free": [4.7300, 7.8532, 10.9956],
@@ -247,7 +247,7 @@ def test_euler_beta_L_table():
 
 
 def test_timoshenko_residual_and_branch():
-    """Returned omega^2 solves the PHYSICS sec. 8 biquadratic (relative residual
+    """Returned omega^2 solves the docs/theory.md#closed-form-limits biquadratic (relative residual
     at double rounding) and is the lower root (below Euler-Bernoulli)."""
     E, nu, rho = 2e11, 0.3, 7800.0
     Ri, Ro, L = 0.04875, 0.05125, 0.5
@@ -285,8 +285,8 @@ def test_timoshenko_slender_limit_first_order():
 
 
 def test_timoshenko_vs_shell_code_aster_v2_02_153():
-    """VALIDATION sec. 4 [SRC]: simply supported empty pipe, shell theory
-    272.118 Hz. Timoshenko gives 271.685 Hz (-0.16 %); VALIDATION says
+    """code_aster V2.02.153, docs/theory.md#references [SRC]: simply supported empty pipe, shell theory
+    272.118 Hz. Timoshenko gives 271.685 Hz (-0.16 %); the source says
     'within about 1 %' -> tolerance 1 %."""
     E, nu, rho = 2e11, 0.3, 7800.0
     Ri, Ro = 0.05 - 0.00125, 0.05 + 0.00125
@@ -298,7 +298,7 @@ def test_timoshenko_vs_shell_code_aster_v2_02_153():
 
 
 def test_timoshenko_transfer_matrix_ss():
-    """Independent check from the field equations of PHYSICS 3.1 (x-z plane,
+    """Independent check from the field equations of docs/theory.md#field-equations (x-z plane,
     state ux, thy, My, Fx): T = expm(A L); simply supported ends (ux = My = 0)
     need det T[[0,2]][:,[1,3]] = 0. It changes sign across each oracle
     frequency (+-1e-6 relative)."""
@@ -329,7 +329,7 @@ def test_timoshenko_transfer_matrix_ss():
 # ---------------------------------------------------------------------------
 
 def test_fdll200_first_root():
-    """VALIDATION sec. 1 [SRC]: 157.93981 Hz (quoted to 1e-5 Hz; tol 5e-6)."""
+    """code_aster FDLL200, docs/theory.md#references [SRC]: 157.93981 Hz (quoted to 1e-5 Hz; tol 5e-6)."""
     f = cf.fdll200_frequencies(1000.0)
     assert abs(f[0] - 157.93981) < 5e-6
 
@@ -345,7 +345,7 @@ def test_fdll200_families():
 
 
 def _fdll_fe(L, At, Af, E, rho_t, rho_f, c_f, n):
-    """Two-field FE (PHYSICS sec. 10 energy form, nu = 0): wall rod uz
+    """Two-field FE (docs/theory.md#energy-form energy form, nu = 0): wall rod uz
     (E At, rho_t At), liquid rod in absolute displacement w (strain energy
     1/2 Af Ke w'^2, kinetic 1/2 rho_f Af w_dot^2). z=0: uz = 0 (clamped);
     liquid free (P = -Ke w' = 0 natural: reservoir). z=L: cap -> w = uz
@@ -405,7 +405,7 @@ def test_clamped_open_free_closed_unequal_speeds_fe(ct_over_cf):
 # ---------------------------------------------------------------------------
 
 def test_liquid_column_formulas():
-    """PHYSICS sec. 8 closed forms, exact."""
+    """docs/theory.md#closed-form-limits closed forms, exact."""
     assert np.allclose(cf.liquid_column_frequencies(2.0, 1200.0, ("closed", "closed"), 1500.0),
                        [300, 600, 900, 1200, 1500])
     assert np.allclose(cf.liquid_column_frequencies(2.0, 1200.0, ("open", "closed"), 1000.0),
@@ -432,7 +432,7 @@ def test_liquid_column_fe():
 # ---------------------------------------------------------------------------
 
 def test_accumulator_limits():
-    """VALIDATION sec. 5: C -> 0 quarter-wave, C -> inf half-wave (plus the
+    """docs/theory.md#closed-form-limits: C -> 0 quarter-wave, C -> inf half-wave (plus the
     Helmholtz mode omega^2 = Af/(rho L C) -> 0).  With gamma = C Ke/(Af L):
     roots move by ~ gamma (small C) or ~ 1/gamma (large C); tolerances follow."""
     L = 1.0
@@ -556,7 +556,7 @@ def test_network_rho_cancels_and_branch_speed():
 # ---------------------------------------------------------------------------
 
 def test_torsion():
-    """PHYSICS sec. 8 formula and the 2x2 field matrix of sec. 3.2: fixed-fixed
+    """docs/theory.md#closed-form-limits formula and the 2x2 field matrix of sec. 3.2: fixed-fixed
     needs T[0,1] = 0 (theta(L) from Mz(0)), sign change across each f_n."""
     L, G, rt = 1.7, 80e9, 7850.0
     f = cf.torsion_fixed_fixed_frequencies(L, G, rt, 4)
@@ -592,7 +592,7 @@ def _beam_fe(L, EI, m, M_tip, n):
 
 
 def test_tip_mass_zero_is_clamped_free():
-    """M = 0: clamped-free beta L (VALIDATION sec. 3), exact to 30 digits."""
+    """M = 0: clamped-free beta L (Thomson App. D, docs/theory.md#references), exact to 30 digits."""
     L, EI, m = 1.3, 540.0, 0.71
     f = cf.cantilever_tip_mass_frequencies(L, EI, m, 0.0, 3000.0)
     ref = cf.euler_frequencies(cf.euler_beta_L("clamped-free", len(f)), L, EI, m)

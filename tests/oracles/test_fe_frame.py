@@ -1,7 +1,7 @@
 """Tests of the finite-element oracle :mod:`fe_frame` against closed forms.
 
 Every expected value here is computed from a closed form written out in the
-test itself (PHYSICS.md sec. 8, VALIDATION.md), never from the oracle's own
+test itself (docs/theory.md#closed-form-limits and its references), never from the oracle's own
 section code, so that the oracle is checked and not merely re-run.
 
 Tolerances
@@ -36,7 +36,7 @@ from .fe_frame import (
     solve_modes,
 )
 
-# Seed pipe and oil (PHYSICS.md sec. 8, VALIDATION.md sec. 5).
+# Seed pipe and oil (docs/theory.md#closed-form-limits, docs/theory.md#closed-form-limits).
 STEEL = {"E": 2.07e11, "nu": 0.3, "rho_t": 7850.0}
 OIL = {"rho_f": 870.0, "K": 1.4e9}
 SEED_PIPE = {"Ri": 8.25e-3, "Ro": 8.25e-3 + 1.2e-3}
@@ -48,7 +48,7 @@ def pipe(a: str, b: str, **props) -> dict:
 
 
 def lame_Ke(K: float, E: float, nu: float, Ri: float, Ro: float) -> float:
-    """Effective bulk modulus of the thick-wall (Lame) model, PHYSICS.md 3.3."""
+    """Effective bulk modulus of the thick-wall (Lame) model, docs/theory.md#field-equations."""
     return 1.0 / (1.0 / K + (2.0 / E) * ((Ro**2 + Ri**2) / (Ro**2 - Ri**2) + nu))
 
 
@@ -99,7 +99,7 @@ def _column(fluid_a: str, length: float) -> dict:
 
 @pytest.mark.parametrize("fluid_a", ["closed", "open"])
 def test_liquid_column(fluid_a):
-    """Liquid column in a nearly rigid, nu = 0 pipe (PHYSICS.md sec. 8).
+    """Liquid column in a nearly rigid, nu = 0 pipe (docs/theory.md#closed-form-limits).
 
     closed-closed: ``f_n = n c / (2 L)``; open-closed: ``(2n - 1) c / (4 L)``,
     with ``c = sqrt(Ke / rho_f)`` and Ke of the Lame formula (nu = 0).
@@ -150,7 +150,7 @@ def test_liquid_column_through_fixed_elbow():
 
 
 def test_torsion_fixed_fixed_oblique():
-    """Torsion of a fixed-fixed pipe on an oblique axis (PHYSICS.md sec. 8).
+    """Torsion of a fixed-fixed pipe on an oblique axis (docs/theory.md#closed-form-limits).
 
     ``f_n = (n / 2L) sqrt(G / rho_t)`` (the liquid does not rotate).  The axis
     is oblique so that the global-local rotation is exercised; torsion modes
@@ -186,7 +186,7 @@ def _timoshenko_ss(k, m, r, EI, kGA):
 
 
 def test_timoshenko_simply_supported():
-    """Stubby simply supported liquid-filled pipe (PHYSICS.md sec. 8).
+    """Stubby simply supported liquid-filled pipe (docs/theory.md#closed-form-limits).
 
     Pinned ends: ``ux = uy = uz = 0``; the bending rotations (``rx``, ``ry``
     for an axis along z) stay free, so the moment vanishes naturally; the
@@ -226,7 +226,7 @@ def test_timoshenko_simply_supported():
 
 
 def test_cantilever_euler_bernoulli_limit():
-    """Slender clamped-free pipe vs Euler-Bernoulli (VALIDATION.md sec. 3).
+    """Slender clamped-free pipe vs Euler-Bernoulli (Thomson App. D, docs/theory.md#references).
 
     ``f = (beta L)^2 / (2 pi L^2) sqrt(E It / m)``, ``cos(bL) cosh(bL) = -1``.
     Timoshenko differs from it by ``f_T / f_EB = 1 - a / L^2 + O(L^-4)``
@@ -269,7 +269,7 @@ def test_cantilever_euler_bernoulli_limit():
 
 
 def _skalak(E, nu, rho_t, rho_f, K, R, e):
-    """Skalak/Tijsseling thin-wall coupled wave speeds (PHYSICS.md sec. 8)."""
+    """Skalak/Tijsseling thin-wall coupled wave speeds (docs/theory.md#closed-form-limits)."""
     K_star = 1 / (1 / K + 2 * R * (1 - nu**2) / (E * e))
     cf2, ct2 = K_star / rho_f, E / rho_t
     g2 = (cf2 + ct2 + 2 * nu**2 * (rho_f / rho_t) * (R / e) * cf2) / 2
@@ -278,7 +278,7 @@ def _skalak(E, nu, rho_t, rho_f, K, R, e):
 
 
 def _lame_speeds(E, nu, rho_t, rho_f, K, R, e):
-    """Thick-wall wave speeds of the 4-equation model (PHYSICS.md sec. 3.3).
+    """Thick-wall wave speeds of the 4-equation model (docs/theory.md#field-equations).
 
     Plane waves of ``[uz'; w'] = C [N; q]`` with axial inertia
     ``diag(rho_t At, rho_f Af)`` travel at ``1/c^2`` = eigenvalues of
@@ -293,9 +293,9 @@ def _lame_speeds(E, nu, rho_t, rho_f, K, R, e):
     return tuple(np.sort(1 / np.sqrt(slow2.real)))
 
 
-# Seed pipe with oil, quoted speeds 1213.10 / 5156.06 m/s (PHYSICS.md sec. 8);
+# Seed pipe with oil, quoted speeds 1213.10 / 5156.06 m/s (docs/theory.md#closed-form-limits);
 # Delft "Problem A" steel pipe with water, 1024.7 / 5280.5 m/s [LIT]
-# (VALIDATION.md sec. 2).
+# (Delft Hydraulics Problem A, docs/theory.md#references).
 _AXIAL_CASES = {
     "seed-thin": ({**STEEL, **OIL}, 8.25e-3, 1.2e-3, "thin", (1213.10, 5156.06), 0.006),
     "delft-thin": ({"E": 210e9, "nu": 0.3, "rho_t": 7900.0, "rho_f": 1000.0, "K": 2.1e9},
@@ -306,7 +306,7 @@ _AXIAL_CASES = {
 
 @pytest.mark.parametrize("case", list(_AXIAL_CASES))
 def test_coupled_axial_wave_speeds(case):
-    """Poisson-coupled axial wave speeds (PHYSICS.md sec. 3.3 and 8).
+    """Poisson-coupled axial wave speeds (docs/theory.md#field-equations and 8).
 
     Both ends anchored and closed: ``uz = w = 0`` there, so each family has
     exactly ``f_n = n c / (2 L)`` (L = 1 m).  Axial modes are those whose
@@ -345,7 +345,7 @@ def test_coupled_axial_wave_speeds(case):
 
 
 def test_fdll200_code_aster():
-    """code_aster FDLL200, clamped/free closed pipe (VALIDATION.md sec. 1).
+    """code_aster FDLL200, clamped/free closed pipe (code_aster FDLL200, docs/theory.md#references).
 
     L = 1 m, Ro = 0.1 m, Ri = 0.09 m, E = 1e10, rho_t = 1e4, nu = 0; liquid
     rho_f = 1000, wave speed 1000 m/s including wall compliance.  End A:
@@ -429,7 +429,7 @@ def test_tee_rigid_liquid_network():
     """Liquid in an anchored tee with three different branches.
 
     nu = 0, every node anchored: the liquid decouples from the steel and the
-    branch admittances at the junction sum to zero (VALIDATION.md sec. 5):
+    branch admittances at the junction sum to zero (docs/theory.md#closed-form-limits):
     ``sum_closed (Af/(rho_f c)) tan(k l) - sum_open (Af/(rho_f c)) cot(k l) = 0``
     with each branch's own Af, c and ``k = w/c``.  One branch *ends* at the
     junction, two *start* there, so both signs of the volume constraint are

@@ -1,6 +1,6 @@
 """Entire functions behind the closed-form field matrices.
 
-Every block ``A`` of a straight section (PHYSICS.md sec. 3) has an even
+Every block ``A`` of a straight section (docs/theory.md#field-equations) has an even
 characteristic polynomial, ``det(lambda I - A) = q(lambda^2)`` with ``q`` of
 degree 1 (torsion) or 2 (axial, lateral).  Then, exactly,
 

@@ -1,6 +1,6 @@
 """Point components at nodes and in-line elements without length.
 
-Relations (PHYSICS.md sec. 5), time factor ``exp(+j omega t)``:
+Relations (docs/theory.md#point-components), time factor ``exp(+j omega t)``:
 
 * concentrated mass ``m_c`` with rotary inertia ``I``: ``f = omega^2 m_c u``,
   ``m = omega^2 I theta`` (forces of the node on the mass, reversed);

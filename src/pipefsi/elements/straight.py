@@ -7,7 +7,7 @@ with :func:`pipefsi.elements.funcs.even_expm`.  All functions are vectorised
 over frequency: ``omega`` has shape ``(n,)`` (complex allowed) and matrices
 ``(n, 14, 14)``.
 
-Field equations (PHYSICS.md sec. 3), with ``m = rho_t At + rho_f Af``,
+Field equations (docs/theory.md#field-equations), with ``m = rho_t At + rho_f Af``,
 ``r = rho_t It + rho_f If``, ``N = Fz + Af P``, ``w = uz + zeta/Af``:
 
 * lateral x-z plane: ``ux' = ry + Fx/(kappa G At)``, ``ry' = My/(E It)``,
@@ -98,7 +98,7 @@ def womersley_density(p: LineProperties, omega: np.ndarray) -> np.ndarray:
     """Effective liquid density of laminar oscillating flow, ``rho_v(omega)``.
 
     ``rho_v = rho_f / (1 - 2 J1(k) / (k J0(k))) = -rho_f J0(k) / J2(k)`` with
-    ``k^2 = -j omega Ri^2 / nu`` (Womersley; PHYSICS.md sec. 6), using
+    ``k^2 = -j omega Ri^2 / nu`` (Womersley; docs/theory.md#damping-and-friction), using
     ``J0 + J2 = 2 J1 / k``.  The second form has no cancellation for small
     ``k`` (``J2 ~ k^2/8``: Poiseuille, ``rho_v -> 8 mu / (j omega Ri^2)``)
     and, with exponentially scaled Bessel functions, no overflow for large

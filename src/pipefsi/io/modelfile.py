@@ -1,6 +1,6 @@
 """Model file format 1 (TOML), a thin layer over ``from_dict`` / ``to_dict``.
 
-The contract is ``MODEL_FORMAT.md``; the full key reference is
+The contract is ``docs/model-format.md``; the full key reference is
 ``docs/model-format.md``.  Bare numbers are SI, strings with units are
 converted by pint (:mod:`pipefsi.units`).  Every error names the file, the
 table and the key, and what is allowed.

@@ -1,4 +1,4 @@
-"""The ``pipefsi sweep`` command (MODEL_FORMAT.md, "sweep")."""
+"""The ``pipefsi sweep`` command (docs/model-format.md, "sweep")."""
 
 from __future__ import annotations
 

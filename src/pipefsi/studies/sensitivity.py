@@ -1,7 +1,7 @@
 """Sensitivities of natural frequencies to model parameters.
 
 For the global system ``G(omega; p) x = 0`` (pipefsi's nonlinear
-eigenproblem, PHYSICS.md sec. 7) first-order perturbation theory gives,
+eigenproblem, docs/theory.md#numerical-method) first-order perturbation theory gives,
 for a simple eigenvalue with right and left null vectors ``x`` and ``y``,
 
     d omega / d p = - (y^H G_p x) / (y^H G_omega x),

@@ -1,4 +1,4 @@
-"""The ``pipefsi transient`` command (MODEL_FORMAT.md, "transient").
+"""The ``pipefsi transient`` command (docs/model-format.md, "transient").
 
 A thin shell over :func:`pipefsi.transient`: argument parsing, the model
 file, a table or the JSON contract on stdout, ``-o`` results and

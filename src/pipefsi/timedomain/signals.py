@@ -1,7 +1,7 @@
 """Excitation signals of a transient: their values in time and their Laplace transforms.
 
 A signal starts from rest: it is zero for ``t < 0``.  The kinds of
-MODEL_FORMAT.md ("transient"):
+docs/model-format.md ("transient"):
 
 ========== =========================================================== ===========================
 kind       x(t)                                                        X(s)

@@ -1,7 +1,7 @@
 """Verification and validation catalogue: ``pipefsi verify`` (issue 5).
 
 * :mod:`pipefsi.verify.references` -- independent reference values (closed
-  forms of PHYSICS.md sec. 8 and VALIDATION.md, exact transfer matrices); no
+  forms of docs/theory.md#closed-form-limits and published benchmarks, exact transfer matrices); no
   code shared with the solver.  The test oracles re-export it.
 * :mod:`pipefsi.verify.cases` -- the catalogue: :class:`~pipefsi.verify.cases.Row`
   (one compared quantity), :class:`~pipefsi.verify.cases.Case` and

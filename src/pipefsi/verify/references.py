@@ -1,7 +1,7 @@
 """Independent reference values for ``pipefsi verify`` and the test suite.
 
-Written from PHYSICS.md (sec. 3, 8) and VALIDATION.md
-only; it shares no code with the solver: this module imports nothing from
+Written from the field equations and closed forms of docs/theory.md and the
+published sources of its references only; it shares no code with the solver: this module imports nothing from
 pipefsi (tests/test_verify.py checks that), only numpy and mpmath.  The test
 oracles ``tests/oracles/closed_forms.py`` re-export it, so the test suite and
 the ``pipefsi verify`` catalogue use one copy.  SI units throughout (m, kg,
@@ -10,7 +10,7 @@ s, Pa, m^3/Pa); every frequency returned is in **Hz** (f = omega/2pi).
 Contents: closed forms (wave speeds, liquid columns, beams, torsion, tip
 mass, accumulator, branched networks, FDLL200, orifice between columns) and
 two exact transfer-matrix calculations (the lateral Timoshenko block of
-PHYSICS.md sec. 3.1 and the axial 4-equation block of sec. 3.3 for the Delft
+docs/theory.md#field-equations and the axial 4-equation block of sec. 3.3 for the Delft
 benchmark), exponentiated with ``mpmath.expm`` at 30 digits.
 
 Root finding policy
@@ -32,7 +32,7 @@ Every transcendental equation is solved *completely* in the requested band:
 * every root is polished with ``mpmath.findroot`` at 30+ significant digits
   and returned as a Python/numpy float (complex for the orifice).
 
-Time factor exp(+j omega t) (PHYSICS sec. 1): a decaying mode has Im(omega) > 0.
+Time factor exp(+j omega t) (docs/theory.md#assumptions): a decaying mode has Im(omega) > 0.
 """
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ def _as_output(roots_mult, scale, return_multiplicity):
 def skalak_wave_speeds(Ri, e, E, nu, rho_t, K, rho_f):
     """Skalak/Tijsseling thin-wall coupled axial wave speeds.
 
-    Source: PHYSICS.md sec. 8 (Skalak 1956; Tijsseling 1996 review, J. Fluids
+    Source: docs/theory.md#closed-form-limits (Skalak 1956; Tijsseling 1996 review, J. Fluids
     Struct. 10:109-146, eq. for the 4-equation model, thin wall At = 2 pi R e):
 
         cF,S^2 = gamma^2 -/+ sqrt(gamma^4 - cf^2 ct^2)
@@ -180,7 +180,7 @@ def skalak_wave_speeds(Ri, e, E, nu, rho_t, K, rho_f):
 
 def korteweg_wave_speed(Ri, e, E, K, rho_f):
     """Classical Korteweg liquid wave speed, thin wall, no Poisson coupling:
-    c = 1/sqrt(rho_f (1/K + 2R/(E e)))  [m/s].  Source: VALIDATION.md sec. 2
+    c = 1/sqrt(rho_f (1/K + 2R/(E e)))  [m/s].  Source: Delft Hydraulics Problem A, docs/theory.md#references
     (quoted 1025.7 m/s for Delft Problem A); Tijsseling 1996."""
     R = _mpf(Ri); e = _mpf(e); E = _mpf(E); K = _mpf(K); rf = _mpf(rho_f)
     with mp.workdps(_DPS):
@@ -188,18 +188,18 @@ def korteweg_wave_speed(Ri, e, E, K, rho_f):
 
 
 def axial_4eq_wave_speeds(Ri, Ro, E, nu, rho_t, K, rho_f, wall="thick", Ke=None):
-    """Two axial wave speeds of the 4-equation model of PHYSICS.md sec. 3.3.
+    """Two axial wave speeds of the 4-equation model of docs/theory.md#field-equations.
 
-    Coefficients (PHYSICS 3.3), Af = pi Ri^2:
+    Coefficients (docs/theory.md#field-equations), Af = pi Ri^2:
       thick (Lame, default): At = pi (Ro^2 - Ri^2),  alpha = 2 nu Af/(E At),
           1/Ke = 1/K + (2/E)[(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]
       thin (Tijsseling): e = Ro - Ri, At = 2 pi Ri e, alpha = nu Ri/(E e),
           1/Ke = 1/K + 2 Ri/(E e)
     ``Ke`` [Pa] (optional) overrides the effective modulus (measured wave speed
-    c: Ke = rho_f c^2), as PHYSICS 3.3 allows.
+    c: Ke = rho_f c^2), as docs/theory.md#field-equations allows.
 
     Derivation (independent of the solver).  With N = Fz + Af P the wall force
-    and w the absolute liquid displacement, PHYSICS 3.3 gives
+    and w the absolute liquid displacement, docs/theory.md#field-equations gives
         uz' = N/(E At) - alpha P,   w' = (alpha/Af) N - P/Ke,
         N'  = Fz' + Af P' = -omega^2 rho_t At uz,   P' = omega^2 rho_f w.
     Eliminating N and P:  [uz; w]'' = -omega^2 M [uz; w] with
@@ -249,7 +249,7 @@ def axial_4eq_wave_speeds(Ri, Ro, E, nu, rho_t, K, rho_f, wall="thick", Ke=None)
 def timoshenko_ss_frequencies(L, n_max, E, G, kappa, It, At, m, r):
     """Lower (bending) branch of the simply supported Timoshenko beam, Hz.
 
-    Source: PHYSICS.md sec. 8 (and sec. 3.1 field equations): for mode n,
+    Source: docs/theory.md#closed-form-limits (and sec. 3.1 field equations): for mode n,
     k = n pi/L, omega^2 solves
         (kappa G At k^2 - omega^2 m)(E It k^2 + kappa G At - omega^2 r)
             = (kappa G At k)^2.
@@ -283,7 +283,7 @@ def timoshenko_ss_frequencies(L, n_max, E, G, kappa, It, At, m, r):
 def euler_frequencies(beta_L, L, EI, m):
     """Euler-Bernoulli natural frequencies f = (beta L)^2/(2 pi L^2) sqrt(EI/m).
 
-    Source: VALIDATION.md sec. 3 (Thomson, Theory of Vibration, App. D).
+    Source: docs/theory.md#references (Thomson, Theory of Vibration, App. D).
     beta_L scalar or array [-]; L [m]; EI [N m^2]; m line mass [kg/m]. Hz.
     """
     bl = np.asarray(beta_L, dtype=float)
@@ -295,7 +295,7 @@ def euler_beta_L(ends, n_max):
 
     ends: 'pinned-pinned' (n pi), 'clamped-clamped' or 'free-free' (elastic
     modes; cos x cosh x = 1), 'clamped-free' (cos x cosh x = -1),
-    'clamped-pinned' (tan x = tanh x).  Source: VALIDATION.md sec. 3 (Thomson
+    'clamped-pinned' (tan x = tanh x).  Source: docs/theory.md#references (Thomson
     App. D) and Blevins, Formulas for Natural Frequency and Mode Shape, Tab. 8-1.
     Brackets: cos x -/+ sech x changes sign exactly once in each
     [n pi, (n+1) pi] (n >= 1; for clamped-free also [0, pi]);
@@ -324,7 +324,7 @@ def euler_beta_L(ends, n_max):
 def cowper_kappa(Ri, Ro, nu):
     """Cowper's shear coefficient of a hollow circular section.
 
-    Source: PHYSICS.md sec. 3 (Cowper 1966, J. Appl. Mech. 33:335):
+    Source: docs/theory.md#field-equations (Cowper 1966, J. Appl. Mech. 33:335):
         kappa = 6 (1+nu)(1+m^2)^2 / ((7+6 nu)(1+m^2)^2 + (20+12 nu) m^2),
         m = Ri/Ro.
     Limits: solid (m=0) 6(1+nu)/(7+6nu); thin tube (m->1) 2(1+nu)/(4+3nu).
@@ -434,7 +434,7 @@ def _secular_roots(terms, w_max, pole_rtol=1e-12):
 FDLL200 = dict(
     L=1.0, Ro=0.100, Ri=0.090, E=1.0e10, rho_t=1.0e4, rho_f=1000.0, c_f=1000.0,
 )
-"""Data of code_aster FDLL200 (VALIDATION.md sec. 1); c_f already includes
+"""Data of code_aster FDLL200 (code_aster FDLL200, docs/theory.md#references); c_f already includes
 the wall compliance, Poisson coupling absent."""
 
 
@@ -443,9 +443,9 @@ def clamped_open_free_closed_frequencies(L, At, Af, E, rho_t, rho_f, c_f, f_max,
     """Axial FSI of a straight pipe: z=0 wall clamped & liquid at a reservoir
     (P=0); z=L wall free, closed by a massless cap.  No Poisson coupling.
 
-    Source: derived here (junction coupling as in PHYSICS.md sec. 2/6:
+    Source: derived here (junction coupling as in docs/theory.md#couplings:
     closed end zeta = 0, free end total force F = N - P Af = 0); reduces to
-    VALIDATION.md sec. 1 (FDLL200) for equal wave speeds.
+    docs/theory.md#references (FDLL200) for equal wave speeds.
 
     Derivation.  Wall: uz'' + (omega/c_t)^2 uz = 0, N = E At uz',
     c_t = sqrt(E/rho_t).  Liquid: P' = omega^2 rho_f w, w' = -P/Ke,
@@ -484,7 +484,7 @@ def clamped_open_free_closed_frequencies(L, At, Af, E, rho_t, rho_f, c_f, f_max,
 def fdll200_frequencies(f_max, data=None):
     """Natural frequencies of code_aster FDLL200 up to f_max [Hz].
 
-    Source: VALIDATION.md sec. 1.  Equal wall and liquid speeds c = 1000 m/s;
+    Source: code_aster FDLL200, docs/theory.md#references.  Equal wall and liquid speeds c = 1000 m/s;
     the correct characteristic equation (derived in
     :func:`clamped_open_free_closed_frequencies`) is
         tan^2(omega L/c) = (At/Af) E/(rho_f c^2) = r^2,
@@ -531,7 +531,7 @@ def fdll200_families(f_max, data=None):
 def liquid_column_frequencies(L, c, ends=("closed", "closed"), f_max=None, n_max=None):
     """Liquid column in a rigid (or nu = 0) pipe.
 
-    Source: PHYSICS.md sec. 8.  closed-closed and open-open: f_n = n c/(2L);
+    Source: docs/theory.md#closed-form-limits.  closed-closed and open-open: f_n = n c/(2L);
     open-closed (either order): f_n = (2n-1) c/(4L); n >= 1.  L [m], c [m/s]
     (c = sqrt(Ke/rho_f)).  Returns all f <= f_max (Hz), or the first n_max.
     """
@@ -561,7 +561,7 @@ def accumulator_on_column_frequencies(L, c, rho_f, Af, C, f_max):
     """Rigid line, reservoir (P = 0) at z = 0, accumulator of compliance C at
     the otherwise closed end z = L.
 
-    Source: VALIDATION.md sec. 5:  cos(kL) - (omega C rho_f c/Af) sin(kL) = 0,
+    Source: docs/theory.md#closed-form-limits:  cos(kL) - (omega C rho_f c/Af) sin(kL) = 0,
     k = omega/c.  Re-derived: P = P0 sin(kz); volume flow Q = j Af P'/(omega
     rho_f) = j (Af/(rho_f c)) P0 cos(kz); the accumulator takes
     Q(L) = j omega C P(L)  =>  (Af/(rho_f c)) cos kL = omega C sin kL.
@@ -593,7 +593,7 @@ def branched_network_frequencies(branches, rho_f, c, f_max, return_multiplicity=
     branches: iterable of dict(length=l [m], area=Af [m^2], end='closed'|'open',
     optional c=branch wave speed [m/s]).  rho_f [kg/m^3], c [m/s], f_max [Hz].
 
-    Source: VALIDATION.md sec. 5.  Branch admittance seen from the junction
+    Source: docs/theory.md#closed-form-limits.  Branch admittance seen from the junction
     (Q into the branch / P_junction): closed end  j (Af/(rho_f c)) tan(k l),
     open end  -j (Af/(rho_f c)) cot(k l).  (Derivation: closed at z = l,
     P = P_J cos k(z - l)/cos kl, Q = j Af P'/(omega rho_f); open: P = P_J
@@ -638,7 +638,7 @@ def branched_network_frequencies(branches, rho_f, c, f_max, return_multiplicity=
 def torsion_fixed_fixed_frequencies(L, G, rho_t, n_max):
     """Torsion, both ends fixed: f_n = (n/(2L)) sqrt(G/rho_t), n = 1..n_max.
 
-    Source: PHYSICS.md sec. 8 (from sec. 3.2: theta'' + omega^2 (rho_t/G)
+    Source: docs/theory.md#closed-form-limits (from sec. 3.2: theta'' + omega^2 (rho_t/G)
     theta = 0; the liquid does not take part).  L [m], G [Pa], rho_t [kg/m^3].
     """
     n = np.arange(1, int(n_max) + 1)
@@ -653,7 +653,7 @@ def cantilever_tip_mass_frequencies(L, EI, m, M_tip, f_max):
     """Euler-Bernoulli cantilever (clamped at 0) with a point mass M_tip at the
     free end, rotary inertia of the mass neglected.
 
-    Source: PHYSICS.md sec. 8 ("mass on the end of a pipe"); Blevins, Formulas
+    Source: docs/theory.md#closed-form-limits ("mass on the end of a pipe"); Blevins, Formulas
     for Natural Frequency and Mode Shape, Tab. 8-8.  Derived here: W = A(cos -
     cosh) + B(sin - sinh)(beta z); W''(L) = 0 and E I W'''(L) = -omega^2 M W(L)
     (Hamilton), omega^2 = beta^4 EI/m, give with x = beta L, mu = M/(m L):
@@ -727,7 +727,7 @@ def orifice_between_columns_frequencies(L1, L2, Af, c, rho_f, R, f_max, L_o=0.0,
     """Complex natural frequencies of two rigid liquid columns in series joined
     by an orifice of lumped impedance Zo = R + j omega L_o (Delta P = Zo Q).
 
-    Source: derived here from 1-D impedances (PHYSICS.md sec. 5 orifice:
+    Source: derived here from 1-D impedances (docs/theory.md#point-components orifice:
     P_out = P_in - Zo j omega zeta, Q = j omega zeta).  Column 1 occupies
     0 < z < L1 with its far end at z = 0; column 2 continues from the orifice
     to its far end at distance L2; both have flow area Af and speed c; Q > 0
@@ -910,11 +910,11 @@ def _polish_complex(Gm, est):
 
 
 # ---------------------------------------------------------------------------
-# 12. exact Timoshenko span: lateral transfer matrix (PHYSICS.md sec. 3.1)
+# 12. exact Timoshenko span: lateral transfer matrix (docs/theory.md#field-equations)
 # ---------------------------------------------------------------------------
 
 def beam_properties(section, fluid):
-    """Beam coefficients of a pipe section from its *input* data (PHYSICS.md sec. 3).
+    """Beam coefficients of a pipe section from its *input* data (docs/theory.md#field-equations).
 
     ``section`` needs ``inner_diameter``, ``wall_thickness`` or
     ``outer_diameter``, ``shear_coefficient`` (None: Cowper) and ``material``
@@ -972,7 +972,7 @@ def expm_batch(A):
 
 
 def _lateral_A(w, p, lib):
-    """PHYSICS.md sec. 3.1, x-z plane, in the order (ux, theta_y, My, Fx):
+    """docs/theory.md#field-equations, x-z plane, in the order (ux, theta_y, My, Fx):
     ux' = theta_y + Fx/(kGA), theta_y' = My/EI, My' = -Fx - w^2 r theta_y,
     Fx' = -w^2 m ux.  ``w`` scalar (mp) or array (np, returns a stack)."""
     if lib == "mp":
@@ -998,7 +998,7 @@ def lateral_characteristic(f, p, L, end0, endL, tip_mass=0.0, lib="np"):
     ``p``: :func:`beam_properties`; L [m]; ends 'clamped', 'pinned' or 'free'.
     z = 0: the two components of ``_PRESCRIBED[end0]`` vanish, the other two
     are the unknowns.  z = L: the prescribed components of ``endL`` vanish;
-    a point mass M [kg] at a free end gives (node rule of PHYSICS.md sec. 5,
+    a point mass M [kg] at a free end gives (node rule of docs/theory.md#point-components,
     f = w^2 M u) My(L) = 0 and Fx(L) - w^2 M ux(L) = 0.  ``lib='np'``: f an
     array [Hz], vectorised; ``lib='mp'``: f one mp number, 30-digit expm.
     """
@@ -1025,7 +1025,7 @@ def first_order_drop(bl, L, p, end0, endL, tip_mass=0.0):
     """First-order Timoshenko correction eps of an Euler-Bernoulli mode.
 
     Rayleigh/Reissner perturbation of the Euler mode W(z), beta = bl/L
-    (PHYSICS.md sec. 3.1 with r and 1/(kappa G At) small), primes = d/dz:
+    (docs/theory.md#field-equations with r and 1/(kappa G At) small), primes = d/dz:
 
         eps = r int W'^2 / (m int W^2 + M W(L)^2)            rotary inertia
             + (E It/(kappa G At)) int W'''^2 / int W''^2      shear compliance
@@ -1087,13 +1087,13 @@ def scan_roots(char, f_max, n_scan=1200, f_lo=None):
 # ---------------------------------------------------------------------------
 
 DELFT_A = dict(L=20.0, Ri=0.3985, e=0.008, E=210e9, nu=0.3, rho_t=7900.0, K=2.1e9, rho_f=1000.0)
-"""Data of Delft Hydraulics benchmark Problem A (VALIDATION.md sec. 2;
+"""Data of Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references;
 Tijsseling 1996, J. Fluids Struct. 10:109-146): L [m], inner radius Ri [m],
 wall e [m], E [Pa], nu, rho_t [kg/m^3], K [Pa], rho_f [kg/m^3]."""
 
 
 def delft_coefficients(wall, lib, data=None):
-    """Axial-block coefficients of PHYSICS.md sec. 3.3 ('thin' Tijsseling or
+    """Axial-block coefficients of docs/theory.md#field-equations ('thin' Tijsseling or
     'thick' Lame wall) for the Delft pipe (``data``, default :data:`DELFT_A`),
     as floats (``lib='np'``) or mp numbers (``'mp'``)."""
     d = DELFT_A if data is None else data
@@ -1117,7 +1117,7 @@ def delft_coefficients(wall, lib, data=None):
 def axial_transfer_matrix(f, z, wall, lib, data=None):
     """Field matrix T(z) of the axial block in the state y = (uz, w, N, P), with
     w the absolute liquid displacement and N = Fz + Af P the wall force
-    (PHYSICS.md sec. 3.3, transcribed):
+    (docs/theory.md#field-equations, transcribed):
         uz' = N/(E At) - alpha P,   w' = (alpha/Af) N - P/Ke,
         N'  = Fz' + Af P' = -w^2 rho_t At uz,   P' = w^2 rho_f w.
     f [Hz], z [m].  Returns (T, coefficients)."""
@@ -1162,8 +1162,8 @@ def delft_problem_a_frequencies(valve, wall, f_max, n_scan=3000, data=None):
     """Axial natural frequencies [Hz] of Delft Problem A up to f_max [Hz].
 
     Reservoir (P = 0, pipe anchored) at z = 0, closed valve at z = L,
-    ``valve`` 'anchored' or 'free' (axially).  Source: VALIDATION.md sec. 2
-    (data), PHYSICS.md sec. 3.3 (model).  A sign-change scan with ``n_scan``
+    ``valve`` 'anchored' or 'free' (axially).  Source: Delft Hydraulics Problem A, docs/theory.md#references
+    (data), docs/theory.md#field-equations (model).  A sign-change scan with ``n_scan``
     points (default: step 0.05 Hz at 150 Hz; the roots are >= 9 Hz apart)
     brackets every root, each polished at 30 digits.
     """

@@ -137,20 +137,20 @@ def summary_line(rows: Sequence[Row], cases: int, seconds: float | None = None) 
 # ---------------------------------------------------------------------------
 
 KNOWN_DISCREPANCIES = """\
-Found while building these cases (each is visible in the case named):
+Points where a reference needs care (each is visible in the case named):
 
-* **FDLL200** (`fdll200`): VALIDATION.md sec. 1 writes the characteristic equation as
-  `tan(wL/c) = r` but lists two families, `kL = atan r + n pi` and `kL = pi - atan r + n pi`;
-  the second solves `tan = -r`. The equation is `tan^2(wL/c) = r^2`; the first frequency
-  (157.93981 Hz) is the same, `tan = r` alone misses every second mode.
-* **Shell reference** (`code_aster_shell`): VALIDATION.md sec. 4 labels the 415.756 Hz column
-  "clamped-free"; in code_aster V2.02.153 it is simply supported-free ("SF"). A clamped-free
-  beam of this pipe is near 98.5 Hz.
+* **FDLL200** (`fdll200`): the characteristic equation is `tan^2(wL/c) = r^2`, with two
+  families `kL = atan r + n pi` and `kL = pi - atan r + n pi`; the form `tan(wL/c) = r`
+  often quoted gives the same first frequency (157.93981 Hz) but misses every second mode.
+* **Shell reference** (`code_aster_shell`): in code_aster V2.02.153 the 415.756 Hz column is
+  simply supported-free ("SF"), not clamped-free; a clamped-free beam of this pipe is near
+  98.5 Hz.
 * **Beam vs shell, clamped-simply supported** (`code_aster_shell`): the Timoshenko beam
-  (exact, see its row) is +3.26 % above the shell value, beyond the "3 %" of VALIDATION.md
-  sec. 4. A limit of beam theory for this short thin pipe, reported as a known limitation.
-* **Seed pipe wave speeds** (`seed_pipe_wave_speeds`): 1213.10 and 5156.06 m/s
-  (PHYSICS.md sec. 8, VALIDATION.md sec. 5) need E = 207 GPa (the seed's steel); with
+  (exact, see its row) is +3.26 % above the shell value, beyond the "about 3 %" expected of
+  beam theory. A limit of beam theory for this short thin pipe, reported as a known
+  limitation.
+* **Seed pipe wave speeds** (`seed_pipe_wave_speeds`): the thin-wall speeds 1213.10 and
+  5156.06 m/s (docs/theory.md#closed-form-limits) need E = 207 GPa (the seed's steel); with
   200 GPa they are 1211.28 and 5068.83 m/s.
 * **Liquid column** (`liquid_column_steel`): `f_n = n c/(2L)` holds in a real pipe only
   with the caps held axially (and nu = 0); with free caps the junction force moves the

@@ -586,8 +586,8 @@ class Studies:
 def _liquid_speed(model: Model, section: str = "tube") -> float:
     """Liquid wave speed in ``section`` with the wall's compliance [m/s].
 
-    Korteweg's speed with the thick-wall (Lame) hoop compliance of PHYSICS.md
-    sec. 3.3, ``1/K_e = 1/K + (2/E_theta) [(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]``,
+    Korteweg's speed with the thick-wall (Lame) hoop compliance of docs/theory.md
+    #field-equations, ``1/K_e = 1/K + (2/E_theta) [(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]``,
     written out here independently of the solver; within 12 % (of the wall
     term) of the thin-wall ``D / (E e)`` for the steel tube.
     """

@@ -1,6 +1,6 @@
 """Complete natural frequencies of ``G(omega)``: counted, then computed.
 
-Pipeline (PHYSICS.md sec. 7; research/numerics.md sec. 2):
+Pipeline (docs/theory.md#numerical-method; docs/solver.md):
 
 1. The band ``[omega_lo, omega_hi]`` is cut into rectangular cells in the
    complex ``omega`` plane, graded towards 0 so that rigid-body eigenvalues

@@ -2,7 +2,7 @@
 
 Unknowns are the 14-component states (global frame, scaled) at every
 station: both ends of every element and the joints between the equal
-sub-segments into which long spans are split.  Equations (PHYSICS.md sec. 7):
+sub-segments into which long spans are split.  Equations (docs/theory.md#numerical-method):
 
 * per sub-segment ``S_{i+1} - T(h) S_i = 0`` (14 rows) with the closed-form
   field matrix of a short piece, so no entry grows beyond ``exp(max_kl)``;
