@@ -2,7 +2,7 @@
 
 References, each independent of the code under test:
 
-* Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references; Tijsseling
+* Delft Hydraulics benchmark Problem A (docs/theory.md#references; Tijsseling
   1996, J. Fluids Struct. 10:109-146): the classical Joukowsky square wave
   (no Poisson coupling) in closed form, and the exact wave-front solution of
   the four-equation model with Poisson and junction coupling,

@@ -226,7 +226,7 @@ def test_thomson_beams(ends, water, slender):
 
 # Source table (code_aster validation manual V2.02.153, Tab. 1, m = 1, n = 1,
 # Haar-wavelet solution of Goldenveizer-Novozhilov shell theory), Hz.
-# NOTE: code_aster V2.02.153, docs/theory.md#references calls the 415.756 Hz column "clamped-free"; in
+# NOTE: the 415.756 Hz column is often quoted as "clamped-free"; in
 # the source it is "SF: one end free and the other in simple support".  A
 # clamped-free (cantilever) first bending mode of this pipe is ~98.5 Hz
 # (Euler 100.2 Hz), so 415.756 Hz cannot be a clamped-free value; it agrees
@@ -238,12 +238,12 @@ SHELL_REF = {
     "clamped-pinned": (391.746, "all", PINNED_LAT, "clamped", "pinned"),
     "clamped-clamped": (559.562, "all", "all", "clamped", "clamped"),
 }
-SHELL_TOL = {"clamped-pinned": 0.03}  # code_aster V2.02.153, docs/theory.md#references: "about 1 % (3 % for C-SS)"
+SHELL_TOL = {"clamped-pinned": 0.03}  # expected accuracy of beam theory: "about 1 % (3 % for C-SS)"
 
 # Known deviation (reported, tolerance not changed): for clamped-simply
 # supported the Timoshenko beam -- which the solver reproduces exactly, see the
 # first assertion of the test -- is +3.26 % above the shell value, beyond the
-# "about 3 %" of code_aster V2.02.153, docs/theory.md#references.
+# "about 3 %" expected of beam theory.
 _KNOWN_BEAM_VS_SHELL = {"clamped-pinned"}
 
 
@@ -262,7 +262,7 @@ def _empty_pipe():
 def test_code_aster_shell_reference(ends, record_property):
     """First beam-bending frequency of a thin straight empty pipe vs shell theory.
 
-    Source: code_aster validation manual V2.02.153 (code_aster V2.02.153, docs/theory.md#references),
+    Source: code_aster validation manual V2.02.153 (docs/theory.md#references),
     reference from Goldenveizer-Novozhilov shell theory (Haar wavelets).
 
     1. The solver's value must be exact Timoshenko theory (independent
@@ -292,7 +292,7 @@ def test_code_aster_shell_reference(ends, record_property):
     if ends in _KNOWN_BEAM_VS_SHELL and abs(rel) >= tol:
         pytest.xfail(f"{ends}: Timoshenko beam {f_b[0]:.3f} Hz (exact Timoshenko, checked) vs "
                      f"shell {f_ref} Hz: {100 * rel:+.3f} %, beyond the stated {100 * tol:g} % "
-                     "of docs/theory.md#references (beam model vs shell, not a solver error)")
+                     "expected of beam theory (beam model vs shell, not a solver error)")
     assert abs(rel) < tol, (f_b[0], f_ref, rel)
 
 

@@ -104,7 +104,7 @@ class AxialPipe:
         return lam[order], S[:, order]
 
 
-#: Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references)
+#: Delft Hydraulics benchmark Problem A (docs/theory.md#references)
 DELFT_A = AxialPipe(L=20.0, R=0.3985, e=0.008, E=210e9, nu=0.3, rho_t=7900.0,
                     K=2.1e9, rho_f=1000.0)
 

@@ -29,7 +29,7 @@ except ImportError:  # run as a plain script / from this folder
 
 # seed pipe (docs/theory.md#closed-form-limits, docs/theory.md#closed-form-limits): steel, oil
 SEED = dict(Ri=8.25e-3, e=1.2e-3, nu=0.3, rho_t=7850.0, K=1.4e9, rho_f=870.0)
-# Delft Hydraulics Problem A (Delft Hydraulics Problem A, docs/theory.md#references)
+# Delft Hydraulics Problem A (docs/theory.md#references)
 DELFT = dict(Ri=0.3985, e=8e-3, E=210e9, nu=0.3, rho_t=7900.0, K=2.1e9, rho_f=1000.0)
 
 AF = 1e-4       # m^2, generic flow area for liquid-network tests

@@ -345,7 +345,7 @@ def test_coupled_axial_wave_speeds(case):
 
 
 def test_fdll200_code_aster():
-    """code_aster FDLL200, clamped/free closed pipe (code_aster FDLL200, docs/theory.md#references).
+    """code_aster FDLL200, clamped/free closed pipe (docs/theory.md#references).
 
     L = 1 m, Ro = 0.1 m, Ri = 0.09 m, E = 1e10, rho_t = 1e4, nu = 0; liquid
     rho_f = 1000, wave speed 1000 m/s including wall compliance.  End A:

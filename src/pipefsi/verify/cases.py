@@ -65,7 +65,7 @@ SEED_NOTE = ("VALIDATION WITH ASSUMED GEOMETRY: nearest computed mode, assigned 
              "modes covers {coverage} % of 20-300 Hz, a plausibility check, not a proof")
 
 SEED_TABLES = {
-    # Zhao, Zhang & Ji 2016, Int. J. Vehicle Design 72(4); Zhao, Zhang & Ji 2016
+    # Zhao, Zhang & Ji 2016, Int. J. Vehicle Design 72(4), Tables 2 and 3
     "seed_system1": {"table": "Table 2",
                      "simulated": [24.5, 37.2, 50.5, 73.2, 97.7, 132.3, 163.8, 253.5, 277.7,
                                    295.7],
@@ -688,7 +688,7 @@ def _beam(case, file):
         if euler_ends == "pinned-pinned":
             ss = ref.timoshenko_ss_frequencies(L, 3, p["E"], p["G"], p["kappa"], p["It"], p["At"],
                                                p["m"], p["r"])
-            rows += _freq_rows(case, "Timoshenko closed form (docs/theory.md#closed-form-limits)", f_t, ss, count=False)
+            rows += _freq_rows(case, "Timoshenko closed form", f_t, ss, count=False)
         eps = np.array([ref.first_order_drop(b, L, p, e0, eL) for b in bl])
         rows += _drop_rows(case, f_t, f_e, eps)
         return Outcome(rows, {"ds": ds, "ref": exact, "euler": f_e})
@@ -763,8 +763,8 @@ def _run_shell(models):
         rows += _freq_rows(case, f"{label}, exact Timoshenko", f_b, exact)
         f1 = float(f_b[0]) if f_b.size else math.nan
         r = Row(case, f"{label}: f1 beam vs shell / Hz", f_ref, f1, tol, "rel",
-                "code_aster V2.02.153, docs/theory.md#references: a Timoshenko beam lands within about 1 % "
-                "(3 % for clamped-simply supported) of shell theory")
+                "expected accuracy of beam theory: a Timoshenko beam lands within about 1 % "
+                "(3 % for clamped-simply supported) of the shell values of code_aster V2.02.153")
         if label == "clamped-simply supported" and not r.passed:
             r = Row(r.case, r.quantity, r.reference, r.computed, r.tolerance, r.kind,
                     "KNOWN LIMITATION: beam theory vs shell for this short thin pipe (L/R = 20); "
@@ -783,7 +783,7 @@ def _plot_shell(ax, out, models):
     x = np.arange(len(labels))
     ax.bar(x, rel, color=["tab:orange" if abs(r) > t else "tab:blue" for r, t in zip(rel, tol)])
     ax.errorbar(x, np.zeros_like(x, dtype=float), yerr=tol, fmt="none", ecolor="k", capsize=6,
-                label="stated tolerance (code_aster V2.02.153, docs/theory.md#references)")
+                label="expected accuracy of beam theory")
     for xi, r in zip(x, rel):
         ax.text(xi, r, f"{r:+.2f} %", ha="center", va="bottom" if r >= 0 else "top", fontsize=8)
     ax.set_xticks(x, labels, rotation=15, fontsize=8)
@@ -967,15 +967,15 @@ _RIGID = ("Rigid pipe modelled exactly: Poisson ratio 0 and a given wave speed d
 
 CASES: tuple[Case, ...] = (
     Case("liquid_column_cc", "Liquid column, closed-closed: f_n = n c/(2L)", "verification",
-         "docs/theory.md#closed-form-limits", ("liquid_column_closed_closed.toml",),
+         "Liquid column closed form (docs/theory.md, Closed-form limits)", ("liquid_column_closed_closed.toml",),
          _liquid_column("liquid_column_cc", ("closed", "closed"), None, 1400.0),
          _plot_pressure_shapes, True, _RIGID),
     Case("liquid_column_oc", "Liquid column, open-closed: f_n = (2n-1) c/(4L)", "verification",
-         "docs/theory.md#closed-form-limits", ("liquid_column_open_closed.toml",),
+         "Liquid column closed form (docs/theory.md, Closed-form limits)", ("liquid_column_open_closed.toml",),
          _liquid_column("liquid_column_oc", ("open", "closed"), None, 1400.0),
          _plot_pressure_shapes, True, _RIGID),
     Case("liquid_column_steel", "Liquid column in a steel pipe, caps held axially",
-         "verification", "docs/theory.md#closed-form-limits (\"rigid or nu = 0 pipe\")",
+         "verification", "Liquid column closed form, rigid or nu = 0 pipe (docs/theory.md, Closed-form limits)",
          ("liquid_column_steel_wall.toml",),
          _liquid_column("liquid_column_steel", ("closed", "closed"), ("liquid",), 1300.0),
          _plot_pressure_shapes, True,
@@ -983,7 +983,7 @@ CASES: tuple[Case, ...] = (
          "n c/(2L); the wall's bending, axial and torsion modes lie in between. With free "
          "caps the junction force would move the wall (that is FDLL200)."),
     Case("seed_pipe_wave_speeds", "Skalak/Tijsseling wave speeds of the seed's pipe",
-         "verification", "docs/theory.md#closed-form-limits; docs/theory.md#closed-form-limits (1213.10 and 5156.06 m/s)",
+         "verification", "Skalak (1956); Tijsseling (1996): thin-wall closed form, 1213.10 and 5156.06 m/s for the seed's pipe",
          ("seed_pipe_wave_speeds.toml",),
          _wave_speeds("seed_pipe_wave_speeds", _skalak,
                       [("c_F", 1213.10, 2, "F"), ("c_S", 5156.06, 2, "S")]),
@@ -992,88 +992,88 @@ CASES: tuple[Case, ...] = (
          "n cS/(2L), thin-wall coefficients as in Skalak's formula. The quoted speeds need "
          "E = 207 GPa (the seed's steel); with 200 GPa they would be 1211.28 and 5068.83 m/s."),
     Case("delft_wave_speeds", "Delft Problem A pipe: coupled wave speeds 1024.7, 5280.5 m/s",
-         "verification", "docs/theory.md#references (Tijsseling 1996, 2003) [LIT]; docs/theory.md#field-equations",
+         "verification", "Tijsseling (1996, 2003), Delft Hydraulics Problem A [LIT]; four-equation axial model (docs/theory.md, Field equations)",
          ("delft_wave_speeds.toml",),
          _wave_speeds("delft_wave_speeds", _four_equation_thin,
                       [("c_F", 1024.7, 1, "F"), ("c_S", 5280.5, 1, "S")], f_max=140.0),
          _plot_speed_frf, True,
          "Both ends closed and anchored: frequencies n cF/(2L) and n cS/(2L)."),
     Case("delft_korteweg", "Delft pipe without Poisson coupling: Korteweg 1025.7 m/s",
-         "verification", "docs/theory.md#references (classical Korteweg)", ("delft_korteweg.toml",),
+         "verification", "Tijsseling (1996), Delft Hydraulics Problem A: classical Korteweg (1878) speed", ("delft_korteweg.toml",),
          _wave_speeds("delft_korteweg", _korteweg, [("Korteweg c", 1025.7, 1, "F")],
                       f_max=140.0),
          _plot_speed_frf, True,
          "nu = 0: the liquid is decoupled from the wall, c = 1/sqrt(rho_f (1/K + 2R/(E e)))."),
     Case("delft_a_anchored", "Delft Problem A, valve anchored: frequencies and FRF",
-         "verification", "docs/theory.md#references (Tijsseling 1996, 2003); docs/theory.md#field-equations",
+         "verification", "Tijsseling (1996, 2003), Delft Hydraulics Problem A; docs/theory.md, Field equations",
          ("delft_a_anchored.toml",), _delft_a("delft_a_anchored", "anchored"), _plot_delft, True,
          "Reservoir - 20 m pipe - closed anchored valve. Reference: the exact axial 4-equation "
          "block (thin wall) exponentiated at 30 digits; response to a unit reservoir pressure."),
     Case("delft_a_free", "Delft Problem A, valve free axially: frequencies and FRF",
-         "verification", "docs/theory.md#references (Tijsseling 1996, 2003); docs/theory.md#field-equations",
+         "verification", "Tijsseling (1996, 2003), Delft Hydraulics Problem A; docs/theory.md, Field equations",
          ("delft_a_free.toml",), _delft_a("delft_a_free", "free"), _plot_delft, True,
          "As above with the valve free to move axially (junction coupling at the valve); "
          "response to a unit axial force on the valve."),
     Case("fdll200", "code_aster FDLL200: clamped/free liquid-filled pipe, axial FSI",
-         "verification", "docs/theory.md#references (code_aster validation manual, FDLL200)",
+         "verification", "code_aster validation manual, test FDLL200",
          ("fdll200.toml",), _run_fdll200, _plot_fdll200, True,
          "The characteristic equation is tan^2(wL/c) = r^2 with two families "
          "kL = atan r + n pi and pi - atan r + n pi (tan = r alone gives only the "
          "first). First frequency 157.93981 Hz."),
     Case("torsion_fixed_fixed", "Torsion, fixed-fixed: f_n = (n/2L) sqrt(G/rho)", "verification",
-         "docs/theory.md#closed-form-limits", ("torsion_fixed_fixed.toml",), _run_torsion, _plot_torsion, True,
+         "Torsion closed form (docs/theory.md, Closed-form limits)", ("torsion_fixed_fixed.toml",), _run_torsion, _plot_torsion, True,
          "G given explicitly (70 GPa, not E/(2(1+nu))), so the check also shows which modulus "
          "is used."),
     Case("beam_pinned_pinned", "Beam, pinned-pinned: Timoshenko closed form, Euler limit",
-         "verification", "docs/theory.md#closed-form-limits; docs/theory.md#references (Thomson App. D)",
+         "verification", "Timoshenko closed form (docs/theory.md, Closed-form limits); Thomson (1993), App. D",
          ("beam_pinned_pinned.toml",), _beam("beam_pinned_pinned", "beam_pinned_pinned.toml"),
          _plot_bending, True),
     Case("beam_clamped_clamped", "Beam, clamped-clamped: exact Timoshenko, Euler limit",
-         "verification", "docs/theory.md#references (Thomson App. D); docs/theory.md#field-equations",
+         "verification", "Thomson (1993), App. D; Timoshenko field equations (docs/theory.md)",
          ("beam_clamped_clamped.toml",),
          _beam("beam_clamped_clamped", "beam_clamped_clamped.toml"), _plot_bending, True),
     Case("beam_clamped_free", "Beam, clamped-free: exact Timoshenko, Euler limit",
-         "verification", "docs/theory.md#references (Thomson App. D); docs/theory.md#field-equations",
+         "verification", "Thomson (1993), App. D; Timoshenko field equations (docs/theory.md)",
          ("beam_clamped_free.toml",), _beam("beam_clamped_free", "beam_clamped_free.toml"),
          _plot_bending, True),
     Case("tip_mass_cantilever", "Cantilever with a tip mass (M = 1.5 m L)", "verification",
-         "docs/theory.md#closed-form-limits (mass on the end of a pipe); Blevins Tab. 8-8",
+         "Mass on the end of a cantilever (docs/theory.md, Closed-form limits); Blevins (1979), Tab. 8-8",
          ("tip_mass_cantilever.toml",), _run_tip_mass, _plot_bending, True),
     Case("code_aster_shell", "Empty thin pipe: Timoshenko beam vs shell theory", "verification",
-         "docs/theory.md#references (code_aster validation manual V2.02.153)", tuple(SHELL),
+         "code_aster validation manual, V2.02.153", tuple(SHELL),
          _run_shell, _plot_shell, True,
          "Five end conditions. The 415.756 Hz column is simply supported-free in the "
-         "source (not clamped-free (a clamped-free beam of this pipe is near 98.5 Hz). "
+         "source, not clamped-free (a clamped-free beam of this pipe is near 98.5 Hz). "
          "Clamped-simply supported differs by +3.26 %, beyond the stated 3 %: beam theory "
          "limit, reported as a known limitation."),
     Case("accumulator_column", "Helmholtz accumulator on a rigid column", "verification",
-         "docs/theory.md#closed-form-limits; docs/theory.md#point-components", ("accumulator_column.toml",),
+         "Helmholtz accumulator closed form (docs/theory.md, Closed-form limits and Point components)", ("accumulator_column.toml",),
          _run_accumulator, _plot_accumulator, True,
          "cos kL - (w C rho c/Af) sin kL = 0 with C from the gas law. " + _RIGID),
     Case("tee_network", "Tee of rigid lines: sum of branch admittances = 0", "verification",
-         "docs/theory.md#closed-form-limits; docs/theory.md#point-components", ("tee_network.toml",),
+         "Wylie & Streeter (1993): branch admittances; node rule (docs/theory.md, Point components)", ("tee_network.toml",),
          _network("tee_network", 1200.0, "C:p", "A:p"), _plot_network, True,
          "Includes the modes with P = 0 at the junction that the admittance sum hides. " + _RIGID),
     Case("cross_network", "Cross of rigid lines with triple roots", "verification",
-         "docs/theory.md#closed-form-limits", ("cross_network.toml",),
+         "Wylie & Streeter (1993): branch admittances (docs/theory.md, Closed-form limits)", ("cross_network.toml",),
          _network("cross_network", 1500.0, "D:p", "A:p"), _plot_network, True,
          "Four branches share poles: triple roots at 333.33 and 1000 Hz. " + _RIGID),
     Case("area_change", "Area change in a closed-closed rigid line", "verification",
-         "docs/theory.md#closed-form-limits; docs/theory.md#point-components", ("area_change.toml",),
+         "Wylie & Streeter (1993): branch admittances; node rule (docs/theory.md, Point components)", ("area_change.toml",),
          _network("area_change", 1500.0, "A:q", "B:p"), _plot_network, True, _RIGID),
     Case("orifice_cc", "Orifice between two closed columns (complex modes)", "verification",
-         "docs/theory.md#point-components", ("orifice_closed_closed.toml",), _orifice("orifice_cc"),
+         "Orifice relation (docs/theory.md, Point components), 1-D impedances derived in pipefsi.verify.references", ("orifice_closed_closed.toml",), _orifice("orifice_cc"),
          _plot_orifice, True, _RIGID),
     Case("orifice_co", "Orifice with inertance, closed-open columns (complex modes)",
-         "verification", "docs/theory.md#point-components", ("orifice_closed_open.toml",),
+         "verification", "Orifice relation (docs/theory.md, Point components), 1-D impedances derived in pipefsi.verify.references", ("orifice_closed_open.toml",),
          _orifice("orifice_co"), _plot_orifice, True, _RIGID),
     Case("seed_system1", "Seed System 1 vs its Table 2 (assumed geometry)", "validation",
-         "Zhao, Zhang & Ji 2016, Table 2; Zhao, Zhang & Ji 2016", ("seed_system1.toml",),
+         "Zhao, Zhang & Ji (2016), Tables 1-2", ("seed_system1.toml",),
          _seed("seed_system1"), _plot_seed, False,
          "Straight line, hose, accumulator. The rig's lengths, supports and neck are not in "
          "the paper: the model assumes them (comment in the file)."),
     Case("seed_system2", "Seed System 2 (L-shaped) vs its Table 3 (assumed geometry)",
-         "validation", "Zhao, Zhang & Ji 2016, Table 3; Zhao, Zhang & Ji 2016",
+         "validation", "Zhao, Zhang & Ji (2016), Tables 1 and 3",
          ("seed_system2.toml",), _seed("seed_system2"), _plot_seed, False,
          "L-shaped line with hose and accumulator, geometry assumed (comment in the file)."),
 )
@@ -1099,8 +1099,7 @@ def _seed_studies_case() -> Case | None:
         img_dir.mkdir(parents=True, exist_ok=True)
         return mod.report_section(img_dir)
     return Case(SEED_STUDIES, "The seed's parametric studies (Tables 4-5, Figures 8-14)",
-                "validation", "Zhao, Zhang & Ji 2016, Tables 4-5 and Figures 8-14; "
-                "Zhao, Zhang & Ji 2016", (), run, None, False,
+                "validation", "Zhao, Zhang & Ji (2016), sec. 5: Tables 4-5 and Figures 8-14", (), run, None, False,
                 "Trends of the seed's parameter studies with the assumed System 1 model "
                 "(pipefsi.verify.seed_studies).", section)
 

@@ -434,7 +434,7 @@ def _secular_roots(terms, w_max, pole_rtol=1e-12):
 FDLL200 = dict(
     L=1.0, Ro=0.100, Ri=0.090, E=1.0e10, rho_t=1.0e4, rho_f=1000.0, c_f=1000.0,
 )
-"""Data of code_aster FDLL200 (code_aster FDLL200, docs/theory.md#references); c_f already includes
+"""Data of code_aster FDLL200 (docs/theory.md#references); c_f already includes
 the wall compliance, Poisson coupling absent."""
 
 
@@ -1087,7 +1087,7 @@ def scan_roots(char, f_max, n_scan=1200, f_lo=None):
 # ---------------------------------------------------------------------------
 
 DELFT_A = dict(L=20.0, Ri=0.3985, e=0.008, E=210e9, nu=0.3, rho_t=7900.0, K=2.1e9, rho_f=1000.0)
-"""Data of Delft Hydraulics benchmark Problem A (Delft Hydraulics Problem A, docs/theory.md#references;
+"""Data of Delft Hydraulics benchmark Problem A (docs/theory.md#references;
 Tijsseling 1996, J. Fluids Struct. 10:109-146): L [m], inner radius Ri [m],
 wall e [m], E [Pa], nu, rho_t [kg/m^3], K [Pa], rho_f [kg/m^3]."""
 

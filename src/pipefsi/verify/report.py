@@ -136,26 +136,16 @@ def summary_line(rows: Sequence[Row], cases: int, seconds: float | None = None) 
 # the markdown report
 # ---------------------------------------------------------------------------
 
-KNOWN_DISCREPANCIES = """\
-Points where a reference needs care (each is visible in the case named):
+def _data_text(name: str) -> str:
+    """A text file shipped in ``pipefsi/verify/data`` (report prose kept out of the code)."""
+    from importlib.resources import files
+    return files(__package__).joinpath("data", name).read_text(encoding="utf-8")
 
-* **FDLL200** (`fdll200`): the characteristic equation is `tan^2(wL/c) = r^2`, with two
-  families `kL = atan r + n pi` and `kL = pi - atan r + n pi`; the form `tan(wL/c) = r`
-  often quoted gives the same first frequency (157.93981 Hz) but misses every second mode.
-* **Shell reference** (`code_aster_shell`): in code_aster V2.02.153 the 415.756 Hz column is
-  simply supported-free ("SF"), not clamped-free; a clamped-free beam of this pipe is near
-  98.5 Hz.
-* **Beam vs shell, clamped-simply supported** (`code_aster_shell`): the Timoshenko beam
-  (exact, see its row) is +3.26 % above the shell value, beyond the "about 3 %" expected of
-  beam theory. A limit of beam theory for this short thin pipe, reported as a known
-  limitation.
-* **Seed pipe wave speeds** (`seed_pipe_wave_speeds`): the thin-wall speeds 1213.10 and
-  5156.06 m/s (docs/theory.md#closed-form-limits) need E = 207 GPa (the seed's steel); with
-  200 GPa they are 1211.28 and 5068.83 m/s.
-* **Liquid column** (`liquid_column_steel`): `f_n = n c/(2L)` holds in a real pipe only
-  with the caps held axially (and nu = 0); with free caps the junction force moves the
-  wall (that is FDLL200).
-"""
+
+#: Data files of the report's fixed sections: the notes on the references
+#: and the published references with full citations.
+NOTES_FILE = "reference_notes.md"
+REFERENCES_FILE = "references.md"
 
 
 def check_writable(out_dir: Path) -> None:
@@ -338,7 +328,7 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
     for c, o in zip(cases, outs):
         text.append(f"| [{c.name}](#{_anchor(c.name)}) | {c.kind} | {_md_escape(c.source)} | "
                     f"{len(o.rows)} | {_case_verdict(o.rows)} |")
-    text += ["", "## Known discrepancies in the shared documents", "", KNOWN_DISCREPANCIES]
+    text += ["", "## Notes on the references", "", _data_text(NOTES_FILE).rstrip("\n"), ""]
     for kind, heading in (("verification", "Verification cases"), ("validation", "Validation cases")):
         sel = [(c, o) for c, o in zip(cases, outs) if c.kind == kind and c.name != SEED_STUDIES]
         if not sel:
@@ -367,6 +357,7 @@ def write_report(out_dir: Path, cases: Sequence[Case], outs: Sequence[Outcome], 
                   if _seed_studies_case() is not None else
                   "Skipped: `pipefsi.verify.seed_studies` is not available in this "
                   "installation."), ""]
+    text += ["## References", "", _data_text(REFERENCES_FILE).rstrip("\n"), ""]
     md.parent.mkdir(parents=True, exist_ok=True)
     content = "\n".join(text).rstrip("\n") + "\n"
     md.write_text(content, encoding="utf-8")
