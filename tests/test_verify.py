@@ -236,7 +236,9 @@ def test_report_written_and_regenerated(capsys, tmp_path):
         for m in case.models:                     # the model link resolves from the report
             link = re.search(rf"\]\(([^)]*{re.escape(m)})\)", text).group(1)
             assert (tmp_path / link).resolve() == vc.model_path(m).resolve()
-    assert "## Known discrepancies in the shared documents" in text
+    assert "## Notes on the references" in text
+    # the report stands alone: it names the published references in full
+    assert "## References" in text and "Journal of Fluids and Structures" in text
     # a generated report is replaced on the next run; a figure no longer linked goes
     rc, _, _ = _run(capsys, "--case", CHEAP[0], "--report", str(tmp_path), "-j", "1")
     assert rc == 0

@@ -193,7 +193,7 @@ def _build(points, grid, kinds, spec, results, attrs) -> xr.Dataset:
                                         "long_name": "number of modes in the band (-1: failed)"})
         if shape is not None:
             data["shape"] = (("mode", "mac_dof"), shape,
-                             {"units": "m", "long_name": "MAC shape vector (see "
+                             {"units": "kg^0.5 m", "long_name": "MAC shape vector (see "
                               "pipefsi.studies.tracking)"})
     else:
         fr = np.asarray(spec["frequencies"])
@@ -303,7 +303,7 @@ def add_tracks(ds: xr.Dataset, dim: str | None = None, *, min_mac: float = 0.5) 
     F = f.values.reshape((-1, n_dim, f.sizes["mode"]))
     S = sh.values.reshape((-1, n_dim, f.sizes["mode"], sh.sizes["mac_dof"]))
     K = kd.values.reshape((-1, n_dim, f.sizes["mode"]))
-    ids = [track(list(F[g]), list(S[g]), min_mac=min_mac) for g in range(F.shape[0])]
+    ids = [track(list(F[g]), list(S[g]), min_similarity=min_mac) for g in range(F.shape[0])]
     width = max([int(i.max()) + 1 for i in ids if i.size] + [1])   # no 0-length dims
     tf = np.full((F.shape[0], n_dim, width), np.nan)
     tk = np.full((F.shape[0], width), "", dtype=object)

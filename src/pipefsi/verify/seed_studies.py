@@ -7,7 +7,7 @@ pipe inner diameter, wall thickness, Young's modulus and density (Figs
 E = 160 / 207 / 250 GPa) and the shift of two modes (Table 5: 277.7 Hz for
 the hose properties, 163.8 Hz for the pipe properties).  This module runs
 the same studies on the assumed System 1 model (the rig's geometry is not
-in the paper; see ``SYSTEM1_TOML``), compares with the seed statement by
+in the paper; see ``SYSTEM1_FILE``), compares with the seed statement by
 statement, and provides
 
 * :func:`report_section` — the markdown section with Tables 4 and 5 (seed
@@ -47,15 +47,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
-from ..io import loads
+from ..analysis import frequency_response, is_damped, natural_frequencies
+from ..io import load
 from ..modal import ENERGY_KINDS
 from ..model import Model
+from ..studies.tracking import mac_vectors
+from ..studies.tracking import similarity as _similarity
+from ..studies.tracking import track as _track
 from .cases import Row
 
 __all__ = [
     "SEED_TABLE4",
-    "SYSTEM1_TOML",
+    "SYSTEM1_FILE",
     "VARIATIONS",
     "Run",
     "Studies",
@@ -71,116 +74,11 @@ __all__ = [
     "vary",
 ]
 
-#: The assumed System 1 model (identical to ``examples/system1.toml``; a test
-#: keeps the two equal).  Only the materials come from the seed's Table 1;
-#: lengths, clamps, mean pressure and neck are assumptions.
-SYSTEM1_TOML = '''
-[pipefsi]
-format = 1
-name = "System 1 (assumed geometry)"
-
-[fluid]
-density = 870.0
-bulk_modulus = "1400 MPa"
-viscosity = "0.05 Pa s"
-
-[materials.steel]
-density = 7850.0
-youngs_modulus = "207 GPa"
-poisson_ratio = 0.3
-shear_modulus = "79.3 GPa"
-
-[materials.rubber]
-density = 1500.0
-youngs_modulus = "1.5 GPa"
-poisson_ratio = 0.35
-shear_modulus = "3.5 GPa"
-loss_factor = 0.1
-
-[sections.tube]
-inner_diameter = "16.5 mm"
-wall_thickness = "1.2 mm"
-material = "steel"
-
-[sections.hose]
-inner_diameter = "12.7 mm"
-outer_diameter = "20.8 mm"
-material = "rubber"
-
-[[nodes]]
-name = "CYL"
-position = [0.0, 0.0, 0.0]
-fixed = "all"
-fluid = "closed"
-
-[[nodes]]
-name = "C1"
-position = ["0.5 m", 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-
-[[nodes]]
-name = "H0"
-position = [1.0, 0.0, 0.0]
-
-[[nodes]]
-name = "H1"
-position = [1.6, 0.0, 0.0]
-
-[[nodes]]
-name = "C2"
-position = [2.2, 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-
-[[nodes]]
-name = "ACC"
-position = [2.8, 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-fluid = "closed"
-
-[nodes.accumulator]
-precharge_pressure = "0.2 MPa"
-precharge_volume = "0.32 L"
-mean_pressure = "1 MPa"
-polytropic_index = 1.4
-neck_length = "50 mm"
-neck_diameter = "12 mm"
-mass = 1.8076
-
-[[elements]]
-type = "pipe"
-name = "P1"
-from = "CYL"
-to = "C1"
-section = "tube"
-
-[[elements]]
-type = "pipe"
-name = "P2"
-from = "C1"
-to = "H0"
-section = "tube"
-
-[[elements]]
-type = "hose"
-name = "H"
-from = "H0"
-to = "H1"
-section = "hose"
-
-[[elements]]
-type = "pipe"
-name = "P3"
-from = "H1"
-to = "C2"
-section = "tube"
-
-[[elements]]
-type = "pipe"
-name = "P4"
-from = "C2"
-to = "ACC"
-section = "tube"
-'''
+#: The assumed System 1 model, shipped with the package (``verify/models``;
+#: tests/test_verify.py keeps it equal to ``examples/system1.toml``).  Only the
+#: materials come from the seed's Table 1; lengths, clamps, mean pressure and
+#: neck are assumptions (comment at the top of the file).
+SYSTEM1_FILE = "seed_system1.toml"
 
 #: Seed, Table 4: natural frequencies f1..f10 [Hz] by pipe Young's modulus [Pa].
 SEED_TABLE4: dict[float, tuple[float, ...]] = {
@@ -287,8 +185,9 @@ LEVELS = ("higher", "lower")
 # --------------------------------------------------------------------------- models
 
 def system1() -> Model:
-    """The assumed System 1 model (default, damped) from :data:`SYSTEM1_TOML`."""
-    return loads(SYSTEM1_TOML)
+    """The assumed System 1 model (default, damped), from :data:`SYSTEM1_FILE`."""
+    from .cases import model_path
+    return load(model_path(SYSTEM1_FILE))
 
 
 def undamped(model: Model) -> Model:
@@ -360,7 +259,8 @@ class Mode:
     shares : (5,) ndarray
         Kinetic-energy shares in the order of ``pipefsi.modal.ENERGY_KINDS``.
     basis : (multiplicity, n) ndarray
-        Mass-weighted displacement vectors (see :func:`_kinematic`).
+        Mass-weighted displacement vectors
+        (:func:`pipefsi.studies.tracking.mac_vectors`).
     """
 
     frequency: float
@@ -385,103 +285,50 @@ class Mode:
         return float(self.shares[ENERGY_KINDS.index(kind)])
 
 
-def _kinematic(model: Model, sh, ds, idx: np.ndarray) -> np.ndarray:
-    """Mass-weighted displacement vectors of modes ``idx`` [sqrt(kg) m].
-
-    From the states at the stations of ``sh`` (:func:`pipefsi.mode_shapes`,
-    :data:`STATIONS` evenly spaced points per element): per station the axial
-    wall displacement, the liquid's axial displacement ``u_axial + zeta /
-    A_f``, the lateral wall displacement (3 global components) and the
-    circumferential wall displacement in torsion, each times the square
-    root of its mass (trapezoidal share of the element's length times the
-    mass per length: ``rho_t A_t``, ``rho_f A_f``, the line mass, ``rho_t J``);
-    per node with a lumped mass its displacement times ``sqrt(mass)``.  The
-    squared norm of the vector is then (trapezoidally) the modal kinetic
-    energy times ``4 / omega^2``, so the MAC of two such vectors is the
-    mass-weighted MAC.  Bending rotations are left out (their rotary inertia
-    is small).  Returns ``(len(idx), n)``.
-    """
-    c = {str(n): i for i, n in enumerate(sh.component.values)}
-    st = sh.state.values[idx]                                   # (k, n_st, 14)
-    els = [str(e) for e in sh.element.values]
-    dist = sh.distance.values
-    rho_f = model.fluid.density
-    cols = []
-    for name in dict.fromkeys(els):
-        j = np.flatnonzero(np.array(els) == name)
-        el = model.element(name)
-        sec = getattr(el, "section", None)
-        if sec is None or j.size < 2:
-            continue
-        s = dist[j]
-        w = np.zeros(j.size)                                    # trapezoid weights [m]
-        w[:-1] += 0.5 * np.diff(s)
-        w[1:] += 0.5 * np.diff(s)
-        e = model.axis(name)
-        u = st[:, j, 0:3]
-        ua = u @ e
-        ul = u - ua[..., None] * e
-        rt = st[:, j, 3:6] @ e
-        sw = np.sqrt(w)
-        cols += [ua * sw * math.sqrt(sec.material.density * sec.wall_area),
-                 (ua + st[:, j, c["zeta"]] / sec.fluid_area) * sw * math.sqrt(rho_f * sec.fluid_area)]
-        cols += [ul[..., i] * sw * math.sqrt(sec.line_mass(model.fluid)) for i in range(3)]
-        cols.append(rt * sw * math.sqrt(sec.material.density * sec.polar_inertia))
-    nodes = [str(n) for n in ds.node.values]
-    for nd in model.nodes:
-        if nd.total_mass > 0:
-            k = nodes.index(nd.name)
-            cols.append(ds.node_state.values[idx, k, 0:3] * math.sqrt(nd.total_mass))
-    return np.concatenate([np.atleast_2d(x.reshape(len(idx), -1)) for x in cols], axis=1)
-
-
 def _modes(model: Model, ds) -> list[Mode]:
     """Distinct modes of ``ds`` (undamped ``model``) with their mass-weighted
-    displacement vectors (:func:`_kinematic`)."""
+    displacement vectors (:func:`pipefsi.studies.tracking.mac_vectors`)."""
     out = []
     if ds.sizes["mode"] == 0:
         return out
-    sh = mode_shapes(model, ds, points_per_element=STATIONS)
+    V = mac_vectors(model, ds, STATIONS)
     mult = ds.multiplet.values
     for g in np.unique(mult):
         idx = np.flatnonzero(mult == g)
         shares = ds.energy_share.values[idx].mean(axis=0)
         out.append(Mode(
             frequency=float(ds.frequency.values[idx].mean()), multiplicity=int(idx.size),
-            kind=str(ds.kind.values[idx[0]]), shares=shares, basis=_kinematic(model, sh, ds, idx)))
+            kind=str(ds.kind.values[idx[0]]), shares=shares, basis=V[idx]))
     out.sort(key=lambda m: m.frequency)
     return out
 
 
 def similarity(a: Mode, b: Mode) -> tuple[float, float]:
-    """Similarity of two modes of (possibly different) variants.
-
-    The *subspace MAC* is the largest squared cosine of the principal angles
-    between the two eigenspaces spanned by the mass-weighted displacement vectors (for
-    single modes the ordinary MAC; a straight round line's bending pairs are
-    compared as planes, whatever their orientation).  It is multiplied by
-    the overlap of the kinetic-energy shares, ``1 - sum|s_a - s_b| / 2``,
-    which separates modes with similar node shapes but different physics
-    (e.g. a bending mode and the accumulator bouncing on its clamp).
+    """Similarity of two modes of (possibly different) variants: the subspace
+    MAC of their eigenspaces times the overlap of their kinetic-energy shares
+    (:func:`pipefsi.studies.tracking.similarity`, the tracker of ``sweep``).
 
     Returns
     -------
     (similarity, mac) : float, float
         Both in [0, 1].
     """
-    qa = np.linalg.qr(a.basis.T)[0]
-    qb = np.linalg.qr(b.basis.T)[0]
-    mac = float(np.clip(np.linalg.svd(qa.conj().T @ qb, compute_uv=False)[0] ** 2, 0.0, 1.0))
-    overlap = 1.0 - 0.5 * float(np.abs(a.shares - b.shares).sum())
-    return mac * max(overlap, 0.0), mac
+    return _similarity(a.basis, b.basis, a.shares, b.shares)
+
+
+#: Smallest similarity of a match: below it a reference mode is unmatched
+#: (e.g. it left the band).  Lower than the sweep's 0.5: a variation of
+#: +-20 % in one step changes the shapes more than a sweep step.
+MIN_SIMILARITY = 0.2
 
 
 def track(ref: Sequence[Mode], var: Sequence[Mode]) -> tuple[list[int | None], list[float]]:
-    """Match each reference mode to a variant mode (one-to-one).
+    """Match each reference mode (multiplet) to a variant mode, one-to-one.
 
-    Hungarian assignment maximising the total :func:`similarity`; a reference
-    mode without a partner of similarity >= 0.2 (e.g. it left the band) is
-    unmatched (``None``).
+    Two steps of :func:`pipefsi.studies.tracking.track` (Hungarian
+    assignment of the largest total similarity, multiplets compared as
+    spaces); a reference mode without a partner of similarity
+    >= :data:`MIN_SIMILARITY` is unmatched (``None``).
 
     Returns
     -------
@@ -489,19 +336,29 @@ def track(ref: Sequence[Mode], var: Sequence[Mode]) -> tuple[list[int | None], l
         Index into ``var`` (or None) and the subspace MAC of each match (NaN
         if unmatched).
     """
-    from scipy.optimize import linear_sum_assignment
-    S = np.zeros((len(ref), len(var)))
-    M = np.zeros_like(S)
-    for i, a in enumerate(ref):
-        for j, b in enumerate(var):
-            S[i, j], M[i, j] = similarity(a, b)
-    rows_, cols = linear_sum_assignment(-S)
     idx: list[int | None] = [None] * len(ref)
     mac = [math.nan] * len(ref)
-    for i, j in zip(rows_, cols):
-        if S[i, j] >= 0.2:
-            idx[i] = int(j)
-            mac[i] = float(M[i, j])
+    if not ref or not var:
+        return idx, mac
+
+    def expand(modes):
+        f = np.concatenate([[m.frequency] * m.basis.shape[0] for m in modes])
+        g = np.concatenate([[k] * m.basis.shape[0] for k, m in enumerate(modes)])
+        v = np.concatenate([m.basis for m in modes], axis=0)
+        s = np.concatenate([np.tile(m.shares, (m.basis.shape[0], 1)) for m in modes], axis=0)
+        return f, g, v, s
+    fr, gr, vr, sr = expand(ref)
+    fv, gv, vv, sv = expand(var)
+    pad = max(fr.size, fv.size)
+    ids, macs = _track([fr, fv], [vr, vv], shares=[sr, sv], groups=[gr, gv],
+                       min_similarity=MIN_SIMILARITY, return_mac=True)
+    ids = ids[:, :pad]
+    for i in range(len(ref)):
+        first = int(np.flatnonzero(gr == i)[0])
+        hit = np.flatnonzero(ids[1, :fv.size] == ids[0, first])
+        if hit.size:
+            idx[i] = int(gv[hit[0]])
+            mac[i] = float(macs[1, hit[0]])
     return idx, mac
 
 
