@@ -80,14 +80,22 @@ __all__ = [
 #: neck are assumptions (comment at the top of the file).
 SYSTEM1_FILE = "seed_system1.toml"
 
+def _load_data() -> dict:
+    """The seed's statements and tables (``verify/data/seed_studies.toml``)."""
+    import tomllib
+    from importlib.resources import files
+    return tomllib.loads(files(__package__).joinpath("data", "seed_studies.toml")
+                         .read_text(encoding="utf-8"))
+
+
+#: What the seed states and reports (Tables 2 and 4, the statements of its
+#: sec. 5), read from the package data file ``verify/data/seed_studies.toml``.
+_DATA = _load_data()
 #: Seed, Table 4: natural frequencies f1..f10 [Hz] by pipe Young's modulus [Pa].
 SEED_TABLE4: dict[float, tuple[float, ...]] = {
-    250e9: (26.6, 37.2, 50.5, 73.4, 100.1, 132.3, 173.6, 264.2, 277.9, 310.2),
-    207e9: (24.5, 37.2, 50.5, 73.2, 97.7, 132.3, 163.8, 253.5, 277.7, 295.7),
-    160e9: (21.6, 36.9, 50.5, 73.1, 94.7, 132.1, 148.7, 233.8, 272.5, 293.2),
-}
+    float(r["youngs_modulus"]): tuple(float(x) for x in r["frequencies"]) for r in _DATA["table4"]}
 #: Seed, Table 2: measured frequencies of System 1 [Hz].
-SEED_MEASURED = (37.0, 95.0, 132.0, 164.0, 254.0, 277.0, 296.0)
+SEED_MEASURED = tuple(float(x) for x in _DATA["measured"])
 
 #: Excitation and responses of the FRF overlays (see the module docstring of
 #: :func:`report_section`): a piston volume flow at the closed cylinder end
@@ -915,8 +923,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     d_rel = _changes(st, "hose_length", "higher", ax)
     grows = all(abs(b) >= abs(a) for a, b in zip(d_hz, d_hz[1:]))
     out.append((
-        "Sec. 5.1, Figs 8–10: the hose's effects on the axial natural frequencies are more "
-        "obvious in the middle and high frequency ranges.",
+        _DATA["statements"]["hose_middle_high"],
         f"Hose 20 % longer: {_list(st, 'hose_length', 'higher', ax, 'Hz')}; relative "
         + ", ".join(_pct(x) for x in d_rel) + ".",
         "agrees in Hz" if grows else "does not agree",
@@ -935,8 +942,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     ax_down = all(c < 0 for c in _changes(st, "hose_length", "higher", ax))
     ax_up = all(c > 0 for c in _changes(st, "hose_length", "lower", ax))
     out.append((
-        "Fig. 8, Table 5: the longer the hose, the lower the system natural frequencies "
-        "(277.7 → 242.9 Hz longer, → 352.7 Hz shorter).",
+        _DATA["statements"]["hose_length"],
         f"Hose ×1.2: {_list(st, 'hose_length', 'higher', [k.liquid])}; ×0.8: "
         f"{_list(st, 'hose_length', 'lower', [k.liquid])}. {n_down} of {len(ch_all)} modes "
         f"to {F_MAX:g} Hz fall with the longer hose"
@@ -954,8 +960,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     need_hi = (1 + v.seed_change[0] / 100) ** 2
     need_lo = (1 - v.seed_change[1] / 100) ** 2
     out.append((
-        "Fig. 9, Table 5: stiffer hoses raise the system natural frequencies "
-        "(277.7 → 371.6 Hz stiffer, +33.8 %; → 200.4 Hz softer, −27.8 %).",
+        _DATA["statements"]["hose_moduli"],
         f"Moduli ×1.2: {mL.frequency:.1f} Hz mode {_pct(hi)}; ×0.8: {_pct(lo)}. No ordered "
         "frequency falls with stiffer hoses (rows 'variational bounds').",
         "agrees in direction",
@@ -970,8 +975,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     dens = _changes(st, "hose_density", "higher", ax) + _changes(st, "hose_density", "lower", ax)
     dens_lat = _changes(st, "hose_density", "higher", bend)
     out.append((
-        "Fig. 10, Table 5: the hose density has almost no impact on the axial natural "
-        "frequencies (277.7 Hz unchanged).",
+        _DATA["statements"]["hose_density"],
         f"Hose density ±20 %: axial-family modes change by at most "
         f"{100 * max(abs(x) for x in dens):.2f} % ({mL.frequency:.1f} Hz mode: "
         f"{_pct(st.change('hose_density', 'higher', k.liquid), 3)}); the bending modes "
@@ -986,8 +990,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     mx = {key: max(abs(x) for x in _changes(st, key, "higher", ax) + _changes(st, key, "lower", ax))
           for key in ("hose_length", "hose_moduli", "hose_density")}
     out.append((
-        "Sec. 5.1: the length and the elastic moduli of the hose have more impact on the "
-        "natural frequencies than its density.",
+        _DATA["statements"]["hose_importance"],
         "Largest change of an axial-family mode (±20 %): length "
         f"{100 * mx['hose_length']:.1f} %, moduli {100 * mx['hose_moduli']:.1f} %, density "
         f"{100 * mx['hose_density']:.2f} %.",
@@ -1005,8 +1008,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     de0 = 2 * tube.inner_radius / tube.thickness
     de1 = de0 * v.higher
     out.append((
-        "Fig. 11, Table 5: a larger pipe inner diameter gives a stiffer system, so the natural "
-        "frequencies shift upwards (163.8 → 207.7 Hz bigger, but also → 170.3 Hz smaller).",
+        _DATA["statements"]["pipe_diameter"],
         f"Bore ×1.2: the {mB.frequency:.1f} Hz bending pair {_pct(st.change(v.key, 'higher', k.near))}"
         f", ×0.8: {_pct(st.change(v.key, 'lower', k.near))}; {up_b} of {len(bend)} lateral modes "
         f"rise with the bigger bore; the axial family: {_list(st, v.key, 'higher', ax)}.",
@@ -1028,8 +1030,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     downs = [f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind} ({_pct(c)})"
              for i, c in enumerate(ch) if c <= 0]
     out.append((
-        "Fig. 12, Table 5: the thicker the pipe wall, the higher the natural frequencies "
-        "(163.8 → 185.9 Hz thicker, but also → 190.5 Hz thinner).",
+        _DATA["statements"]["pipe_thickness"],
         f"Wall ×1.2: {n_up} of {len(ch)} modes rise, among them the {mB.frequency:.1f} Hz pair "
         f"({_pct(st.change(v.key, 'higher', k.near))}; ×0.8: "
         f"{_pct(st.change(v.key, 'lower', k.near))}) and the {mL.frequency:.1f} Hz liquid mode "
@@ -1052,10 +1053,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     wsh = _wall_compliance_share(system1())
     t4 = (SEED_TABLE4[207e9], SEED_TABLE4[250e9], SEED_TABLE4[160e9])
     out.append((
-        "Table 4, Fig. 13: the natural frequencies increase with the pipe's Young's modulus; the "
-        "major impact is on f7, f8, f10 (163.8, 253.5, 295.7 Hz: +6.0, +4.2, +4.9 % for 250 GPa), "
-        "because these are influenced by both fluid and structure — the modulus acts through "
-        "the Poisson coupling on the axial fluid dynamics.",
+        _DATA["statements"]["pipe_modulus"],
         f"E = 250 GPa: no ordered frequency falls; largest rises {top}; the liquid modes "
         + ", ".join(f"{st.base.modes[i].frequency:.1f} Hz {_pct(st.change(v.key, 'higher', i), 2)}"
                     for i in liq)
@@ -1080,8 +1078,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     lo_b, hi_b = dl[:half], dl[half:]
     f_split = st.base.modes[bend[half]].frequency
     out.append((
-        "Fig. 14: the influence of the pipe density increases with frequency, leaving the lower "
-        "frequencies unchanged (Table 5: 163.8 → 161.5 Hz higher, → 166.0 Hz lower).",
+        _DATA["statements"]["pipe_density"],
         f"Steel density ×1.2: lateral modes below {f_split:.0f} Hz {_pct(max(lo_b))} … "
         f"{_pct(min(lo_b))}, from {f_split:.0f} Hz {_pct(max(hi_b))} … {_pct(min(hi_b))} "
         f"({_list(st, v.key, 'higher', [bend[0], bend[-1]], 'Hz')}); axial family "
