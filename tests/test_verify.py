@@ -109,7 +109,7 @@ def test_cases_are_well_formed():
         assert c.kind in ("verification", "validation") and c.source and c.title
         assert c.plot is not None, c.name
     assert any(c.fast for c in vc.CASES) and not all(c.fast for c in vc.CASES)
-    # every closed form and reference of PHYSICS.md sec. 8 / VALIDATION.md has a case
+    # every closed form and reference of docs/theory.md#closed-form-limits and its references has a case
     for n in ["liquid_column_cc", "liquid_column_oc", "seed_pipe_wave_speeds",
               "delft_wave_speeds", "delft_korteweg", "delft_a_anchored", "delft_a_free",
               "fdll200", "torsion_fixed_fixed", "beam_pinned_pinned", "beam_clamped_clamped",
@@ -236,7 +236,9 @@ def test_report_written_and_regenerated(capsys, tmp_path):
         for m in case.models:                     # the model link resolves from the report
             link = re.search(rf"\]\(([^)]*{re.escape(m)})\)", text).group(1)
             assert (tmp_path / link).resolve() == vc.model_path(m).resolve()
-    assert "## Known discrepancies in the shared documents" in text
+    assert "## Notes on the references" in text
+    # the report stands alone: it names the published references in full
+    assert "## References" in text and "Journal of Fluids and Structures" in text
     # a generated report is replaced on the next run; a figure no longer linked goes
     rc, _, _ = _run(capsys, "--case", CHEAP[0], "--report", str(tmp_path), "-j", "1")
     assert rc == 0

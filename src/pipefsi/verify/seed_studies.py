@@ -7,7 +7,7 @@ pipe inner diameter, wall thickness, Young's modulus and density (Figs
 E = 160 / 207 / 250 GPa) and the shift of two modes (Table 5: 277.7 Hz for
 the hose properties, 163.8 Hz for the pipe properties).  This module runs
 the same studies on the assumed System 1 model (the rig's geometry is not
-in the paper; see ``SYSTEM1_TOML``), compares with the seed statement by
+in the paper; see ``SYSTEM1_FILE``), compares with the seed statement by
 statement, and provides
 
 * :func:`report_section` — the markdown section with Tables 4 and 5 (seed
@@ -47,15 +47,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
-from ..io import loads
+from ..analysis import frequency_response, is_damped, natural_frequencies
+from ..io import load
 from ..modal import ENERGY_KINDS
 from ..model import Model
+from ..studies.tracking import mac_vectors
+from ..studies.tracking import similarity as _similarity
+from ..studies.tracking import track as _track
 from .cases import Row
 
 __all__ = [
     "SEED_TABLE4",
-    "SYSTEM1_TOML",
+    "SYSTEM1_FILE",
     "VARIATIONS",
     "Run",
     "Studies",
@@ -71,125 +74,28 @@ __all__ = [
     "vary",
 ]
 
-#: The assumed System 1 model (identical to ``examples/system1.toml``; a test
-#: keeps the two equal).  Only the materials come from the seed's Table 1;
-#: lengths, clamps, mean pressure and neck are assumptions.
-SYSTEM1_TOML = '''
-[pipefsi]
-format = 1
-name = "System 1 (assumed geometry)"
+#: The assumed System 1 model, shipped with the package (``verify/models``;
+#: tests/test_verify.py keeps it equal to ``examples/system1.toml``).  Only the
+#: materials come from the seed's Table 1; lengths, clamps, mean pressure and
+#: neck are assumptions (comment at the top of the file).
+SYSTEM1_FILE = "seed_system1.toml"
 
-[fluid]
-density = 870.0
-bulk_modulus = "1400 MPa"
-viscosity = "0.05 Pa s"
+def _load_data() -> dict:
+    """The seed's statements and tables (``verify/data/seed_studies.toml``)."""
+    import tomllib
+    from importlib.resources import files
+    return tomllib.loads(files(__package__).joinpath("data", "seed_studies.toml")
+                         .read_text(encoding="utf-8"))
 
-[materials.steel]
-density = 7850.0
-youngs_modulus = "207 GPa"
-poisson_ratio = 0.3
-shear_modulus = "79.3 GPa"
 
-[materials.rubber]
-density = 1500.0
-youngs_modulus = "1.5 GPa"
-poisson_ratio = 0.35
-shear_modulus = "3.5 GPa"
-loss_factor = 0.1
-
-[sections.tube]
-inner_diameter = "16.5 mm"
-wall_thickness = "1.2 mm"
-material = "steel"
-
-[sections.hose]
-inner_diameter = "12.7 mm"
-outer_diameter = "20.8 mm"
-material = "rubber"
-
-[[nodes]]
-name = "CYL"
-position = [0.0, 0.0, 0.0]
-fixed = "all"
-fluid = "closed"
-
-[[nodes]]
-name = "C1"
-position = ["0.5 m", 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-
-[[nodes]]
-name = "H0"
-position = [1.0, 0.0, 0.0]
-
-[[nodes]]
-name = "H1"
-position = [1.6, 0.0, 0.0]
-
-[[nodes]]
-name = "C2"
-position = [2.2, 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-
-[[nodes]]
-name = "ACC"
-position = [2.8, 0.0, 0.0]
-springs = { uy = 1.0e6, uz = 1.0e6 }
-fluid = "closed"
-
-[nodes.accumulator]
-precharge_pressure = "0.2 MPa"
-precharge_volume = "0.32 L"
-mean_pressure = "1 MPa"
-polytropic_index = 1.4
-neck_length = "50 mm"
-neck_diameter = "12 mm"
-mass = 1.8076
-
-[[elements]]
-type = "pipe"
-name = "P1"
-from = "CYL"
-to = "C1"
-section = "tube"
-
-[[elements]]
-type = "pipe"
-name = "P2"
-from = "C1"
-to = "H0"
-section = "tube"
-
-[[elements]]
-type = "hose"
-name = "H"
-from = "H0"
-to = "H1"
-section = "hose"
-
-[[elements]]
-type = "pipe"
-name = "P3"
-from = "H1"
-to = "C2"
-section = "tube"
-
-[[elements]]
-type = "pipe"
-name = "P4"
-from = "C2"
-to = "ACC"
-section = "tube"
-'''
-
+#: What the seed states and reports (Tables 2 and 4, the statements of its
+#: sec. 5), read from the package data file ``verify/data/seed_studies.toml``.
+_DATA = _load_data()
 #: Seed, Table 4: natural frequencies f1..f10 [Hz] by pipe Young's modulus [Pa].
 SEED_TABLE4: dict[float, tuple[float, ...]] = {
-    250e9: (26.6, 37.2, 50.5, 73.4, 100.1, 132.3, 173.6, 264.2, 277.9, 310.2),
-    207e9: (24.5, 37.2, 50.5, 73.2, 97.7, 132.3, 163.8, 253.5, 277.7, 295.7),
-    160e9: (21.6, 36.9, 50.5, 73.1, 94.7, 132.1, 148.7, 233.8, 272.5, 293.2),
-}
+    float(r["youngs_modulus"]): tuple(float(x) for x in r["frequencies"]) for r in _DATA["table4"]}
 #: Seed, Table 2: measured frequencies of System 1 [Hz].
-SEED_MEASURED = (37.0, 95.0, 132.0, 164.0, 254.0, 277.0, 296.0)
+SEED_MEASURED = tuple(float(x) for x in _DATA["measured"])
 
 #: Excitation and responses of the FRF overlays (see the module docstring of
 #: :func:`report_section`): a piston volume flow at the closed cylinder end
@@ -287,8 +193,9 @@ LEVELS = ("higher", "lower")
 # --------------------------------------------------------------------------- models
 
 def system1() -> Model:
-    """The assumed System 1 model (default, damped) from :data:`SYSTEM1_TOML`."""
-    return loads(SYSTEM1_TOML)
+    """The assumed System 1 model (default, damped), from :data:`SYSTEM1_FILE`."""
+    from .cases import model_path
+    return load(model_path(SYSTEM1_FILE))
 
 
 def undamped(model: Model) -> Model:
@@ -360,7 +267,8 @@ class Mode:
     shares : (5,) ndarray
         Kinetic-energy shares in the order of ``pipefsi.modal.ENERGY_KINDS``.
     basis : (multiplicity, n) ndarray
-        Mass-weighted displacement vectors (see :func:`_kinematic`).
+        Mass-weighted displacement vectors
+        (:func:`pipefsi.studies.tracking.mac_vectors`).
     """
 
     frequency: float
@@ -385,103 +293,50 @@ class Mode:
         return float(self.shares[ENERGY_KINDS.index(kind)])
 
 
-def _kinematic(model: Model, sh, ds, idx: np.ndarray) -> np.ndarray:
-    """Mass-weighted displacement vectors of modes ``idx`` [sqrt(kg) m].
-
-    From the states at the stations of ``sh`` (:func:`pipefsi.mode_shapes`,
-    :data:`STATIONS` evenly spaced points per element): per station the axial
-    wall displacement, the liquid's axial displacement ``u_axial + zeta /
-    A_f``, the lateral wall displacement (3 global components) and the
-    circumferential wall displacement in torsion, each times the square
-    root of its mass (trapezoidal share of the element's length times the
-    mass per length: ``rho_t A_t``, ``rho_f A_f``, the line mass, ``rho_t J``);
-    per node with a lumped mass its displacement times ``sqrt(mass)``.  The
-    squared norm of the vector is then (trapezoidally) the modal kinetic
-    energy times ``4 / omega^2``, so the MAC of two such vectors is the
-    mass-weighted MAC.  Bending rotations are left out (their rotary inertia
-    is small).  Returns ``(len(idx), n)``.
-    """
-    c = {str(n): i for i, n in enumerate(sh.component.values)}
-    st = sh.state.values[idx]                                   # (k, n_st, 14)
-    els = [str(e) for e in sh.element.values]
-    dist = sh.distance.values
-    rho_f = model.fluid.density
-    cols = []
-    for name in dict.fromkeys(els):
-        j = np.flatnonzero(np.array(els) == name)
-        el = model.element(name)
-        sec = getattr(el, "section", None)
-        if sec is None or j.size < 2:
-            continue
-        s = dist[j]
-        w = np.zeros(j.size)                                    # trapezoid weights [m]
-        w[:-1] += 0.5 * np.diff(s)
-        w[1:] += 0.5 * np.diff(s)
-        e = model.axis(name)
-        u = st[:, j, 0:3]
-        ua = u @ e
-        ul = u - ua[..., None] * e
-        rt = st[:, j, 3:6] @ e
-        sw = np.sqrt(w)
-        cols += [ua * sw * math.sqrt(sec.material.density * sec.wall_area),
-                 (ua + st[:, j, c["zeta"]] / sec.fluid_area) * sw * math.sqrt(rho_f * sec.fluid_area)]
-        cols += [ul[..., i] * sw * math.sqrt(sec.line_mass(model.fluid)) for i in range(3)]
-        cols.append(rt * sw * math.sqrt(sec.material.density * sec.polar_inertia))
-    nodes = [str(n) for n in ds.node.values]
-    for nd in model.nodes:
-        if nd.total_mass > 0:
-            k = nodes.index(nd.name)
-            cols.append(ds.node_state.values[idx, k, 0:3] * math.sqrt(nd.total_mass))
-    return np.concatenate([np.atleast_2d(x.reshape(len(idx), -1)) for x in cols], axis=1)
-
-
 def _modes(model: Model, ds) -> list[Mode]:
     """Distinct modes of ``ds`` (undamped ``model``) with their mass-weighted
-    displacement vectors (:func:`_kinematic`)."""
+    displacement vectors (:func:`pipefsi.studies.tracking.mac_vectors`)."""
     out = []
     if ds.sizes["mode"] == 0:
         return out
-    sh = mode_shapes(model, ds, points_per_element=STATIONS)
+    V = mac_vectors(model, ds, STATIONS)
     mult = ds.multiplet.values
     for g in np.unique(mult):
         idx = np.flatnonzero(mult == g)
         shares = ds.energy_share.values[idx].mean(axis=0)
         out.append(Mode(
             frequency=float(ds.frequency.values[idx].mean()), multiplicity=int(idx.size),
-            kind=str(ds.kind.values[idx[0]]), shares=shares, basis=_kinematic(model, sh, ds, idx)))
+            kind=str(ds.kind.values[idx[0]]), shares=shares, basis=V[idx]))
     out.sort(key=lambda m: m.frequency)
     return out
 
 
 def similarity(a: Mode, b: Mode) -> tuple[float, float]:
-    """Similarity of two modes of (possibly different) variants.
-
-    The *subspace MAC* is the largest squared cosine of the principal angles
-    between the two eigenspaces spanned by the mass-weighted displacement vectors (for
-    single modes the ordinary MAC; a straight round line's bending pairs are
-    compared as planes, whatever their orientation).  It is multiplied by
-    the overlap of the kinetic-energy shares, ``1 - sum|s_a - s_b| / 2``,
-    which separates modes with similar node shapes but different physics
-    (e.g. a bending mode and the accumulator bouncing on its clamp).
+    """Similarity of two modes of (possibly different) variants: the subspace
+    MAC of their eigenspaces times the overlap of their kinetic-energy shares
+    (:func:`pipefsi.studies.tracking.similarity`, the tracker of ``sweep``).
 
     Returns
     -------
     (similarity, mac) : float, float
         Both in [0, 1].
     """
-    qa = np.linalg.qr(a.basis.T)[0]
-    qb = np.linalg.qr(b.basis.T)[0]
-    mac = float(np.clip(np.linalg.svd(qa.conj().T @ qb, compute_uv=False)[0] ** 2, 0.0, 1.0))
-    overlap = 1.0 - 0.5 * float(np.abs(a.shares - b.shares).sum())
-    return mac * max(overlap, 0.0), mac
+    return _similarity(a.basis, b.basis, a.shares, b.shares)
+
+
+#: Smallest similarity of a match: below it a reference mode is unmatched
+#: (e.g. it left the band).  Lower than the sweep's 0.5: a variation of
+#: +-20 % in one step changes the shapes more than a sweep step.
+MIN_SIMILARITY = 0.2
 
 
 def track(ref: Sequence[Mode], var: Sequence[Mode]) -> tuple[list[int | None], list[float]]:
-    """Match each reference mode to a variant mode (one-to-one).
+    """Match each reference mode (multiplet) to a variant mode, one-to-one.
 
-    Hungarian assignment maximising the total :func:`similarity`; a reference
-    mode without a partner of similarity >= 0.2 (e.g. it left the band) is
-    unmatched (``None``).
+    Two steps of :func:`pipefsi.studies.tracking.track` (Hungarian
+    assignment of the largest total similarity, multiplets compared as
+    spaces); a reference mode without a partner of similarity
+    >= :data:`MIN_SIMILARITY` is unmatched (``None``).
 
     Returns
     -------
@@ -489,19 +344,29 @@ def track(ref: Sequence[Mode], var: Sequence[Mode]) -> tuple[list[int | None], l
         Index into ``var`` (or None) and the subspace MAC of each match (NaN
         if unmatched).
     """
-    from scipy.optimize import linear_sum_assignment
-    S = np.zeros((len(ref), len(var)))
-    M = np.zeros_like(S)
-    for i, a in enumerate(ref):
-        for j, b in enumerate(var):
-            S[i, j], M[i, j] = similarity(a, b)
-    rows_, cols = linear_sum_assignment(-S)
     idx: list[int | None] = [None] * len(ref)
     mac = [math.nan] * len(ref)
-    for i, j in zip(rows_, cols):
-        if S[i, j] >= 0.2:
-            idx[i] = int(j)
-            mac[i] = float(M[i, j])
+    if not ref or not var:
+        return idx, mac
+
+    def expand(modes):
+        f = np.concatenate([[m.frequency] * m.basis.shape[0] for m in modes])
+        g = np.concatenate([[k] * m.basis.shape[0] for k, m in enumerate(modes)])
+        v = np.concatenate([m.basis for m in modes], axis=0)
+        s = np.concatenate([np.tile(m.shares, (m.basis.shape[0], 1)) for m in modes], axis=0)
+        return f, g, v, s
+    fr, gr, vr, sr = expand(ref)
+    fv, gv, vv, sv = expand(var)
+    pad = max(fr.size, fv.size)
+    ids, macs = _track([fr, fv], [vr, vv], shares=[sr, sv], groups=[gr, gv],
+                       min_similarity=MIN_SIMILARITY, return_mac=True)
+    ids = ids[:, :pad]
+    for i in range(len(ref)):
+        first = int(np.flatnonzero(gr == i)[0])
+        hit = np.flatnonzero(ids[1, :fv.size] == ids[0, first])
+        if hit.size:
+            idx[i] = int(gv[hit[0]])
+            mac[i] = float(macs[1, hit[0]])
     return idx, mac
 
 
@@ -586,8 +451,8 @@ class Studies:
 def _liquid_speed(model: Model, section: str = "tube") -> float:
     """Liquid wave speed in ``section`` with the wall's compliance [m/s].
 
-    Korteweg's speed with the thick-wall (Lame) hoop compliance of PHYSICS.md
-    sec. 3.3, ``1/K_e = 1/K + (2/E_theta) [(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]``,
+    Korteweg's speed with the thick-wall (Lame) hoop compliance of docs/theory.md
+    #field-equations, ``1/K_e = 1/K + (2/E_theta) [(Ro^2 + Ri^2)/(Ro^2 - Ri^2) + nu]``,
     written out here independently of the solver; within 12 % (of the wall
     term) of the thin-wall ``D / (E e)`` for the steel tube.
     """
@@ -1058,8 +923,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     d_rel = _changes(st, "hose_length", "higher", ax)
     grows = all(abs(b) >= abs(a) for a, b in zip(d_hz, d_hz[1:]))
     out.append((
-        "Sec. 5.1, Figs 8–10: the hose's effects on the axial natural frequencies are more "
-        "obvious in the middle and high frequency ranges.",
+        _DATA["statements"]["hose_middle_high"],
         f"Hose 20 % longer: {_list(st, 'hose_length', 'higher', ax, 'Hz')}; relative "
         + ", ".join(_pct(x) for x in d_rel) + ".",
         "agrees in Hz" if grows else "does not agree",
@@ -1078,8 +942,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     ax_down = all(c < 0 for c in _changes(st, "hose_length", "higher", ax))
     ax_up = all(c > 0 for c in _changes(st, "hose_length", "lower", ax))
     out.append((
-        "Fig. 8, Table 5: the longer the hose, the lower the system natural frequencies "
-        "(277.7 → 242.9 Hz longer, → 352.7 Hz shorter).",
+        _DATA["statements"]["hose_length"],
         f"Hose ×1.2: {_list(st, 'hose_length', 'higher', [k.liquid])}; ×0.8: "
         f"{_list(st, 'hose_length', 'lower', [k.liquid])}. {n_down} of {len(ch_all)} modes "
         f"to {F_MAX:g} Hz fall with the longer hose"
@@ -1097,8 +960,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     need_hi = (1 + v.seed_change[0] / 100) ** 2
     need_lo = (1 - v.seed_change[1] / 100) ** 2
     out.append((
-        "Fig. 9, Table 5: stiffer hoses raise the system natural frequencies "
-        "(277.7 → 371.6 Hz stiffer, +33.8 %; → 200.4 Hz softer, −27.8 %).",
+        _DATA["statements"]["hose_moduli"],
         f"Moduli ×1.2: {mL.frequency:.1f} Hz mode {_pct(hi)}; ×0.8: {_pct(lo)}. No ordered "
         "frequency falls with stiffer hoses (rows 'variational bounds').",
         "agrees in direction",
@@ -1113,8 +975,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     dens = _changes(st, "hose_density", "higher", ax) + _changes(st, "hose_density", "lower", ax)
     dens_lat = _changes(st, "hose_density", "higher", bend)
     out.append((
-        "Fig. 10, Table 5: the hose density has almost no impact on the axial natural "
-        "frequencies (277.7 Hz unchanged).",
+        _DATA["statements"]["hose_density"],
         f"Hose density ±20 %: axial-family modes change by at most "
         f"{100 * max(abs(x) for x in dens):.2f} % ({mL.frequency:.1f} Hz mode: "
         f"{_pct(st.change('hose_density', 'higher', k.liquid), 3)}); the bending modes "
@@ -1129,8 +990,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     mx = {key: max(abs(x) for x in _changes(st, key, "higher", ax) + _changes(st, key, "lower", ax))
           for key in ("hose_length", "hose_moduli", "hose_density")}
     out.append((
-        "Sec. 5.1: the length and the elastic moduli of the hose have more impact on the "
-        "natural frequencies than its density.",
+        _DATA["statements"]["hose_importance"],
         "Largest change of an axial-family mode (±20 %): length "
         f"{100 * mx['hose_length']:.1f} %, moduli {100 * mx['hose_moduli']:.1f} %, density "
         f"{100 * mx['hose_density']:.2f} %.",
@@ -1148,8 +1008,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     de0 = 2 * tube.inner_radius / tube.thickness
     de1 = de0 * v.higher
     out.append((
-        "Fig. 11, Table 5: a larger pipe inner diameter gives a stiffer system, so the natural "
-        "frequencies shift upwards (163.8 → 207.7 Hz bigger, but also → 170.3 Hz smaller).",
+        _DATA["statements"]["pipe_diameter"],
         f"Bore ×1.2: the {mB.frequency:.1f} Hz bending pair {_pct(st.change(v.key, 'higher', k.near))}"
         f", ×0.8: {_pct(st.change(v.key, 'lower', k.near))}; {up_b} of {len(bend)} lateral modes "
         f"rise with the bigger bore; the axial family: {_list(st, v.key, 'higher', ax)}.",
@@ -1171,8 +1030,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     downs = [f"{st.base.modes[i].frequency:.1f} Hz {st.base.modes[i].kind} ({_pct(c)})"
              for i, c in enumerate(ch) if c <= 0]
     out.append((
-        "Fig. 12, Table 5: the thicker the pipe wall, the higher the natural frequencies "
-        "(163.8 → 185.9 Hz thicker, but also → 190.5 Hz thinner).",
+        _DATA["statements"]["pipe_thickness"],
         f"Wall ×1.2: {n_up} of {len(ch)} modes rise, among them the {mB.frequency:.1f} Hz pair "
         f"({_pct(st.change(v.key, 'higher', k.near))}; ×0.8: "
         f"{_pct(st.change(v.key, 'lower', k.near))}) and the {mL.frequency:.1f} Hz liquid mode "
@@ -1195,10 +1053,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     wsh = _wall_compliance_share(system1())
     t4 = (SEED_TABLE4[207e9], SEED_TABLE4[250e9], SEED_TABLE4[160e9])
     out.append((
-        "Table 4, Fig. 13: the natural frequencies increase with the pipe's Young's modulus; the "
-        "major impact is on f7, f8, f10 (163.8, 253.5, 295.7 Hz: +6.0, +4.2, +4.9 % for 250 GPa), "
-        "because these are influenced by both fluid and structure — the modulus acts through "
-        "the Poisson coupling on the axial fluid dynamics.",
+        _DATA["statements"]["pipe_modulus"],
         f"E = 250 GPa: no ordered frequency falls; largest rises {top}; the liquid modes "
         + ", ".join(f"{st.base.modes[i].frequency:.1f} Hz {_pct(st.change(v.key, 'higher', i), 2)}"
                     for i in liq)
@@ -1223,8 +1078,7 @@ def _statements(st: Studies) -> list[tuple[str, str, str, str]]:
     lo_b, hi_b = dl[:half], dl[half:]
     f_split = st.base.modes[bend[half]].frequency
     out.append((
-        "Fig. 14: the influence of the pipe density increases with frequency, leaving the lower "
-        "frequencies unchanged (Table 5: 163.8 → 161.5 Hz higher, → 166.0 Hz lower).",
+        _DATA["statements"]["pipe_density"],
         f"Steel density ×1.2: lateral modes below {f_split:.0f} Hz {_pct(max(lo_b))} … "
         f"{_pct(min(lo_b))}, from {f_split:.0f} Hz {_pct(max(hi_b))} … {_pct(min(hi_b))} "
         f"({_list(st, v.key, 'higher', [bend[0], bend[-1]], 'Hz')}); axial family "
