@@ -129,3 +129,51 @@ def test_real_right_hand_sides_and_values_are_accepted():
     x_real, _ = solve_chunk(sysm.elimination_plan, vals, np.broadcast_to(V, (3,) + V.shape))
     x_cplx, _ = solve_chunk(sysm.elimination_plan, vals, np.broadcast_to(V + 0j, (3,) + V.shape))
     assert np.array_equal(x_real, x_cplx)
+
+
+def _sections():
+    m = pf.io.load(str(Path(__file__).resolve().parents[1] / "examples" / "system1.toml"))
+    seen = {}
+    for el in m.elements:
+        if hasattr(el, "section") and id(el.section) not in seen:
+            seen[id(el.section)] = el.section
+    return m.fluid, list(seen.values())
+
+
+def test_compiled_end_stiffness_equals_numpy_closed_forms():
+    """The compiled straight-element end stiffness against the vectorised
+    NumPy closed forms (another code of the same formulas), for System 1's
+    pipe and hose sections (loss factors, laminar friction), real and
+    complex frequencies and lengths of 0 to 7 halvings."""
+    from pipefsi.elements.stiffness import block_nonzeros, block_segment_stiffness, doublings
+    from pipefsi.elements.straight import (END_BLOCKS, end_stiffness_nonzeros, field_blocks,
+                                           line_properties, max_wavenumber)
+    fluid, sections = _sections()
+    w = 2 * np.pi * np.concatenate([np.linspace(0.0, 1000.0, 25), [1e-3, 3e3],
+                                    np.linspace(1.0, 800.0, 9) * (1 + 0.05j)])
+    L = np.array([1e-3, 0.1, 0.3, 1.7, 5.0])
+    eps = np.finfo(float).eps
+    for sec in sections:
+        p = line_properties(sec, fluid)
+        kmax = float(max_wavenumber(p, np.array([abs(w).max() + 0j]))[0])
+        ms = np.array([doublings(kmax, x) for x in L])
+        ref = block_segment_stiffness(lambda ww, h: field_blocks(p, ww, h), END_BLOCKS, w, L,
+                                      kmax, count=True, dense=False)
+        new = end_stiffness_nonzeros(p, w, L, kmax, count=True)
+        # compared in the scaling natural to a stiffness, |dK_ij| / sqrt(|K_ii K_jj|)
+        # (independent of the units of the end displacements)
+        rows, cols = block_nonzeros(END_BLOCKS)
+        diag = {r: t for t, (r, c) in enumerate(zip(rows, cols)) if r == c}
+        di = np.abs(ref[0][..., [diag[r] for r in rows]])
+        dj = np.abs(ref[0][..., [diag[c] for c in cols]])
+        rel = np.abs(new[0] - ref[0]) / np.sqrt(di * dj)
+        # each join of two halves loses what the bending block's static
+        # stiffness loses, a factor 8 per halving (12 EI / h^3 of the pieces
+        # against 12 EI / L^3 of the whole): near omega = 0 the two codes'
+        # different operation orders (tens of roundings each) differ by
+        # ~eps 8^m times that (measured: 4e-16 at m = 0; 1.2e-8 at m = 6 and
+        # 2.2e-8 at m = 7, both at 0.001-1 Hz); 1000 eps 8^m bounds it
+        bound = 1000 * eps * 8.0 ** ms
+        assert np.all(rel.max(axis=(0, 2)) <= bound), (rel.max(axis=(0, 2)), bound)
+        assert np.all(np.abs(np.exp(new[1] - ref[1]) - 1) <= bound[None, :])
+        assert np.array_equal(new[2], ref[2])
