@@ -136,14 +136,21 @@ def test_half_power_bandwidth_matches_damping_ratio():
     """Single-DOF-like model (mass on spring and damper carried by a stiff,
     light pipe): the half-power bandwidth of the velocity response equals
     2 zeta f_n exactly for a single-DOF system; zeta from natural_frequencies.
-    rtol 1e-5 (the carrier pipe's compliance, 1e-7)."""
-    light = pf.Material(1e-3, 1e18, 0.3)
+    rtol 1e-5 (the carrier pipe's compliance, 1e-7).
+
+    The carrier is stiff (lateral 12 EI / L^3 ~ 3e10 N/m against k = 8e4)
+    but not extremely so: with a contrast C the node system's rounding moves
+    the eigenvalue by ~eps C and zeta by ~eps C / zeta (docs/solver.md,
+    limits). At E = 1e18 (C ~ 3e9) that is ~1e-4 of zeta: two correct
+    codes then differ by 3e-5 (measured), which says nothing about damping;
+    at E = 1e14 (C ~ 3e5) it is ~1e-8."""
+    light = pf.Material(1e-3, 1e14, 0.3)
     sec = pf.Section(0.02, light, wall_thickness=0.004)
     M, k, c = 2.0, 8e4, 4.0
     nodes = [pf.Node("A", (0, 0, 0), fixed=["ux", "uz", "rx", "ry", "rz"], fluid="closed",
                      springs={"uy": k}, dampers={"uy": c}),
              pf.Node("B", (0, 0, 0.1), fixed=["ux", "uz", "rx", "ry", "rz"], fluid="closed", mass=M)]
-    model = pf.Model(pf.Fluid(1e-3, 1e18), nodes, [pf.Pipe("P", "A", "B", sec)])
+    model = pf.Model(pf.Fluid(1e-3, 1e14), nodes, [pf.Pipe("P", "A", "B", sec)])
     ds = pf.natural_frequencies(model, f_max=100.0, max_damping_ratio=0.5)
     zeta = float(ds.damping_ratio.values[0])
     fn = math.sqrt(k / M) / (2 * math.pi)
@@ -154,8 +161,7 @@ def test_half_power_bandwidth_matches_damping_ratio():
     # the half-power crossings, linearly interpolated between grid points (the
     # grid step is 1e-3 of the bandwidth; |v| is smooth there, so the
     # interpolation error is ~1e-6 of it and the tolerance is the physics'
-    # and the solver's, not the grid's: measured 1.8e-6, from the node system's
-    # rounding with this 1e9 stiffness contrast, docs/solver.md sec. 7)
+    # and the solver's, not the grid's: measured 1.9e-6)
     lo = f[i0 - 1] + (level - v[i0 - 1]) / (v[i0] - v[i0 - 1]) * (f[i0] - f[i0 - 1])
     hi = f[i1] + (v[i1] - level) / (v[i1] - v[i1 + 1]) * (f[i1 + 1] - f[i1])
     bw = hi - lo
