@@ -159,7 +159,7 @@ def test_failed_point_is_recorded_not_fatal(column, tmp_path):
     out = tmp_path / "s.nc"
     ds = sweep(column, {"elements.P2.length": [0.6, -1.0]}, f_max=300.0, workers=1, output=out)
     assert list(ds["status"].values) == ["done", "failed"]
-    assert "length must be > 0" in str(ds["error"].values[1])
+    assert "is outside length > 0" in str(ds["error"].values[1])
     assert ds.attrs["n_failed"] == 1
     saved = pf.io.load_dataset(out) if hasattr(pf.io, "load_dataset") else None
     from pipefsi.io.results import load_dataset

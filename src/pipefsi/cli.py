@@ -9,13 +9,15 @@ exit status 2 and one line on stderr; ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import ModelError, PipefsiError
+from .errors import ModelError, PipefsiError, PipefsiWarning
 from .units import to_si
 
 __all__ = ["main"]
@@ -36,11 +38,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _freq(text: str, what: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = to_si(text, "frequency", f"command line: {what}")
-    return v
+    """A frequency [Hz] from a number or a string with a unit (``"1 kHz"``)."""
+    return to_si(text, "frequency", f"command line: {what}")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -107,7 +106,7 @@ def _check_outputs(args) -> None:
 def _cmd_check(args) -> int:
     from .io.modelfile import load
     model = load(args.model)
-    n_pipe = sum(1 for e in model.elements if getattr(e, "kind", "") in ("pipe", "hose"))
+    n_pipe = sum(1 for e in model.elements if e.element_type in ("pipe", "hose"))
     length = sum(model.length(e.name) for e in model.elements)
     print(f"{args.model}: OK, '{model.name}': {len(model.nodes)} nodes, "
           f"{len(model.elements)} elements ({n_pipe} pipes/hoses), line length {length:.4g} m")
@@ -273,6 +272,23 @@ def _save(args, ds, csv_table) -> None:
         save_dataset(ds, args.output, overwrite=args.force, csv_table=csv_table)
 
 
+@contextlib.contextmanager
+def _warnings_as_lines():
+    """Print each pipefsi warning (a value outside its usual range, a deprecated
+    name) as one line ``pipefsi: warning: ...`` on stderr, once."""
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, (PipefsiWarning, DeprecationWarning)):
+            print(f"pipefsi: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", PipefsiWarning)
+        warnings.showwarning = show
+        yield
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pipefsi`` command; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -287,7 +303,8 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf}
     handler = handlers.get(args.command) or _plugin(args.command).run
     try:
-        return handler(args)
+        with _warnings_as_lines():
+            return handler(args)
     except PipefsiError as exc:
         if args.debug:
             raise

@@ -3,11 +3,13 @@
 ``PipefsiError`` is the base of every error pipefsi raises on purpose.
 ``ModelError`` means the user's model (or a request about it) is invalid;
 ``SolverError`` means a numerical method could not deliver a verified answer.
+``RangeWarning`` flags a value that is allowed but outside the usual
+physical range (:mod:`pipefsi.schema` gives the ranges and their reasons).
 """
 
 from __future__ import annotations
 
-__all__ = ["PipefsiError", "ModelError", "SolverError"]
+__all__ = ["PipefsiError", "ModelError", "SolverError", "PipefsiWarning", "RangeWarning"]
 
 
 class PipefsiError(Exception):
@@ -24,3 +26,16 @@ class ModelError(PipefsiError, ValueError):
 
 class SolverError(PipefsiError, RuntimeError):
     """A numerical method failed to produce a verified result."""
+
+
+class PipefsiWarning(UserWarning):
+    """Base class of all warnings pipefsi issues."""
+
+
+class RangeWarning(PipefsiWarning):
+    """A model value outside its usual physical range, but not impossible.
+
+    For example a Poisson ratio above 0.5, impossible for an isotropic solid
+    but possible for a fibre- or wire-reinforced hose wall.  The message
+    names the item and key, the range and its reason.
+    """

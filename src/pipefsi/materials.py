@@ -24,12 +24,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from . import schema
 from .errors import ModelError
 
 __all__ = ["Fluid", "Material", "Section", "cowper_shear_coefficient"]
 
 
 def _positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0): for values that have no schema entry."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -72,15 +74,7 @@ class Fluid:
     loss_factor: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "density", _positive("fluid", "density", self.density))
-        object.__setattr__(self, "bulk_modulus",
-                           _positive("fluid", "bulk_modulus", self.bulk_modulus))
-        object.__setattr__(self, "viscosity",
-                           _positive("fluid", "viscosity", self.viscosity, allow_zero=True))
-        object.__setattr__(self, "loss_factor",
-                           _positive("fluid", "loss_factor", self.loss_factor, allow_zero=True))
-        if self.friction not in ("laminar", "none"):
-            raise ModelError(f"fluid: 'friction' must be \"laminar\" or \"none\", got {self.friction!r}")
+        schema.apply(self, "fluid", "fluid")
 
     @property
     def has_friction(self) -> bool:
@@ -105,7 +99,10 @@ class Material:
         Axial Young's modulus ``E`` (``Ez``) [Pa].
     poisson_ratio : float
         ``nu`` (``nu_z_theta`` for orthotropic walls: hoop strain per axial
-        strain) [-], in ``(-1, 0.5]``... any value with ``|nu| < 1`` is accepted.
+        strain) [-].  Isotropic walls (neither ``shear_modulus`` nor
+        ``hoop_modulus`` given): ``-1 < nu <= 0.5``.  Orthotropic walls:
+        ``nu^2 < E / E_theta`` (positive strain energy), with a
+        :class:`~pipefsi.errors.RangeWarning` outside ``(-1, 0.5]``.
     shear_modulus : float, optional
         ``G`` [Pa]; default ``E / (2 (1 + nu))``.
     hoop_modulus : float, optional
@@ -125,26 +122,7 @@ class Material:
     name: str = field(default="material", compare=False)
 
     def __post_init__(self) -> None:
-        owner = f"material '{self.name}'"
-        object.__setattr__(self, "density", _positive(owner, "density", self.density))
-        object.__setattr__(self, "youngs_modulus",
-                           _positive(owner, "youngs_modulus", self.youngs_modulus))
-        try:
-            nu = float(self.poisson_ratio)
-        except (TypeError, ValueError):
-            raise ModelError(f"{owner}: 'poisson_ratio' must be a number, "
-                             f"got {self.poisson_ratio!r}") from None
-        if not (-1.0 < nu < 1.0):
-            raise ModelError(f"{owner}: 'poisson_ratio' must lie in (-1, 1), got {nu}")
-        object.__setattr__(self, "poisson_ratio", nu)
-        if self.shear_modulus is not None:
-            object.__setattr__(self, "shear_modulus",
-                               _positive(owner, "shear_modulus", self.shear_modulus))
-        if self.hoop_modulus is not None:
-            object.__setattr__(self, "hoop_modulus",
-                               _positive(owner, "hoop_modulus", self.hoop_modulus))
-        object.__setattr__(self, "loss_factor",
-                           _positive(owner, "loss_factor", self.loss_factor, allow_zero=True))
+        schema.apply(self, "material", f"material '{self.name}'")
 
     @property
     def shear(self) -> float:
@@ -208,28 +186,9 @@ class Section:
 
     def __post_init__(self) -> None:
         owner = f"section '{self.name}'"
-        di = _positive(owner, "inner_diameter", self.inner_diameter)
-        object.__setattr__(self, "inner_diameter", di)
         if not isinstance(self.material, Material):
             raise ModelError(f"{owner}: 'material' must be a Material")
-        if (self.wall_thickness is None) == (self.outer_diameter is None):
-            raise ModelError(f"{owner}: give exactly one of 'wall_thickness' or 'outer_diameter'")
-        if self.wall_thickness is not None:
-            object.__setattr__(self, "wall_thickness",
-                               _positive(owner, "wall_thickness", self.wall_thickness))
-        else:
-            do = _positive(owner, "outer_diameter", self.outer_diameter)
-            if do <= di:
-                raise ModelError(f"{owner}: 'outer_diameter' ({do}) must exceed "
-                                 f"'inner_diameter' ({di})")
-            object.__setattr__(self, "outer_diameter", do)
-        if self.shear_coefficient is not None:
-            object.__setattr__(self, "shear_coefficient",
-                               _positive(owner, "shear_coefficient", self.shear_coefficient))
-        if self.wave_speed is not None:
-            object.__setattr__(self, "wave_speed", _positive(owner, "wave_speed", self.wave_speed))
-        if self.wall not in ("thick", "thin"):
-            raise ModelError(f"{owner}: 'wall' must be \"thick\" or \"thin\", got {self.wall!r}")
+        schema.apply(self, "section", owner)
 
     # geometry -------------------------------------------------------------
     @property
@@ -292,7 +251,7 @@ class Section:
 
     # axial (4-equation) coefficients --------------------------------------
     def axial_coefficients(self, fluid: Fluid) -> tuple[float, complex, complex, complex]:
-        """Coefficients of the axial block (docs/theory.md#field-equations and 4).
+        """Coefficients of the axial block (docs/theory.md#field-equations).
 
         Returns
         -------

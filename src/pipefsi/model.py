@@ -18,7 +18,8 @@ import numpy as np
 
 from .elements.point import Accumulator, Orifice
 from .errors import ModelError
-from .materials import Fluid, Section, _positive
+from . import schema
+from .materials import Fluid, Section
 from .state import NODE_DOFS
 
 __all__ = ["Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model", "Element"]
@@ -44,11 +45,12 @@ class _DofMap(dict):
 
 def _dof_map(owner: str, key: str, values: Mapping[str, float] | None) -> Mapping[str, float]:
     out: dict[str, float] = {}
+    p = schema.parameter("node", key)
     for dof, v in dict(values or {}).items():
         if dof not in NODE_DOFS:
             raise ModelError(f"{owner}: '{key}' has unknown degree of freedom {dof!r}; "
                              f"allowed: {', '.join(NODE_DOFS)}")
-        out[dof] = _positive(owner, f"{key}.{dof}", v, allow_zero=True)
+        out[dof] = schema.check_value(owner, p, v, key=f"{key}.{dof}")
     return _DofMap(out)
 
 
@@ -112,7 +114,7 @@ class Node:
         object.__setattr__(self, "fixed", fixed)
         object.__setattr__(self, "springs", _dof_map(o, "springs", self.springs))
         object.__setattr__(self, "dampers", _dof_map(o, "dampers", self.dampers))
-        object.__setattr__(self, "mass", _positive(o, "mass", self.mass, allow_zero=True))
+        schema.apply(self, "node", o)     # mass, fluid
         I = np.asarray(self.inertia, dtype=float)
         if I.ndim == 0:
             I = float(I) * np.eye(3)
@@ -125,8 +127,6 @@ class Node:
             raise ModelError(f"{o}: 'inertia' must be positive semi-definite")
         I.setflags(write=False)
         object.__setattr__(self, "inertia", I)
-        if self.fluid not in (None, "closed", "open"):
-            raise ModelError(f"{o}: 'fluid' must be \"closed\" or \"open\", got {self.fluid!r}")
         if self.accumulator is not None and not isinstance(self.accumulator, Accumulator):
             raise ModelError(f"{o}: 'accumulator' must be an Accumulator")
 
@@ -146,13 +146,27 @@ class Pipe:
     start, end : str
         Node names; the local axis ``ez`` runs from ``start`` to ``end``.
     section : Section
+
+    Attributes
+    ----------
+    element_type : str
+        ``"pipe"`` (``"hose"`` for a :class:`Hose`), the ``type`` of the
+        model file.
     """
 
     name: str
     start: str
     end: str
     section: Section
-    kind: str = field(default="pipe", init=False)
+    element_type: str = field(default="pipe", init=False)
+
+    @property
+    def kind(self) -> str:
+        """Deprecated alias of :attr:`element_type`."""
+        import warnings
+        warnings.warn(f"{type(self).__name__}.kind is deprecated; use element_type",
+                      DeprecationWarning, stacklevel=2)
+        return self.element_type
 
 
 @dataclass(frozen=True)
@@ -164,7 +178,7 @@ class Hose(Pipe):
     and the loss factor; a measured wave speed may be given on the section.
     """
 
-    kind: str = field(default="hose", init=False)
+    element_type: str = field(default="hose", init=False)
 
 
 Element = Pipe | Hose | Orifice

@@ -125,8 +125,8 @@ def layout(model, shapes=None, mode: int = 0, scale: float | None = None):
     ax = fig.add_subplot(projection="3d")
     for el in model.elements:
         p0, p1 = model.position(el.start), model.position(el.end)
-        ax.plot(*np.stack([p0, p1]).T, color="0.6" if el.kind == "pipe" else "tab:brown",
-                lw=3 if el.kind == "hose" else 1.5)
+        ax.plot(*np.stack([p0, p1]).T, color="0.6" if el.element_type == "pipe" else "tab:brown",
+                lw=3 if el.element_type == "hose" else 1.5)
     for nd in model.nodes:
         ax.text(*nd.position, nd.name, fontsize=7)
     if shapes is not None:

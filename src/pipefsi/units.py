@@ -10,31 +10,48 @@ from __future__ import annotations
 import functools
 import math
 import re
+from typing import NamedTuple
 
 from .errors import ModelError
 
-__all__ = ["KINDS", "to_si"]
+__all__ = ["KINDS", "UnitKind", "to_si", "to_unit", "si_unit"]
 
-#: kind of quantity -> (pint dimensionality of its SI unit, SI unit, example)
-KINDS: dict[str, tuple[str, str]] = {
-    "length": ("m", '"16.5 mm" or 0.0165'),
-    "pressure": ("Pa", '"207 GPa" or 2.07e11'),
-    "density": ("kg/m^3", '"7.85 g/cm^3" or 7850'),
-    "volume": ("m^3", '"0.32 L" or 3.2e-4'),
-    "mass": ("kg", '"1.8 kg" or 1.8'),
-    "viscosity": ("Pa*s", '"0.05 Pa s" or 0.05'),
-    "velocity": ("m/s", '"1250 m/s" or 1250'),
-    "stiffness": ("N/m", '"1e5 N/m" or 1e5'),
-    "rotational_stiffness": ("N*m", '"20 N m/rad" or 20'),
-    "damping": ("N*s/m", '"15 N s/m" or 15'),
-    "rotational_damping": ("N*m*s", '"0.1 N m s/rad" or 0.1'),
-    "inertia": ("kg*m^2", '"0.01 kg m^2" or 0.01'),
-    "resistance": ("Pa*s/m^3", '"1e9 Pa s/m^3" or 1e9'),
-    "inertance": ("kg/m^4", '"1e6 kg/m^4" or 1e6'),
-    "frequency": ("Hz", '"300 Hz" or 300'),
-    "flow": ("m^3/s", '"2 L/min" or 3.3e-5'),
-    "dimensionless": ("", "0.3"),
+
+class UnitKind(NamedTuple):
+    """A kind of quantity: its SI unit for pint, as written in results, and an example."""
+
+    pint: str       #: SI unit in pint's syntax ("" for dimensionless)
+    example: str    #: example for messages
+    label: str      #: SI unit as written in results and tables
+
+
+#: kind of quantity -> its SI unit (the one table of units; the parameter
+#: schema, :mod:`pipefsi.schema`, gives each model parameter one of these kinds)
+KINDS: dict[str, UnitKind] = {
+    "length": UnitKind("m", '"16.5 mm" or 0.0165', "m"),
+    "pressure": UnitKind("Pa", '"207 GPa" or 2.07e11', "Pa"),
+    "density": UnitKind("kg/m^3", '"7.85 g/cm^3" or 7850', "kg/m^3"),
+    "volume": UnitKind("m^3", '"0.32 L" or 3.2e-4', "m^3"),
+    "mass": UnitKind("kg", '"1.8 kg" or 1.8', "kg"),
+    "viscosity": UnitKind("Pa*s", '"0.05 Pa s" or 0.05', "Pa s"),
+    "velocity": UnitKind("m/s", '"1250 m/s" or 1250', "m/s"),
+    "stiffness": UnitKind("N/m", '"1e5 N/m" or 1e5', "N/m"),
+    "rotational_stiffness": UnitKind("N*m", '"20 N m/rad" or 20', "N m/rad"),
+    "damping": UnitKind("N*s/m", '"15 N s/m" or 15', "N s/m"),
+    "rotational_damping": UnitKind("N*m*s", '"0.1 N m s/rad" or 0.1', "N m s/rad"),
+    "inertia": UnitKind("kg*m^2", '"0.01 kg m^2" or 0.01', "kg m^2"),
+    "resistance": UnitKind("Pa*s/m^3", '"1e9 Pa s/m^3" or 1e9', "Pa s/m^3"),
+    "inertance": UnitKind("kg/m^4", '"1e6 kg/m^4" or 1e6', "kg/m^4"),
+    "frequency": UnitKind("Hz", '"300 Hz" or 300', "Hz"),
+    "flow": UnitKind("m^3/s", '"2 L/min" or 3.3e-5', "m^3/s"),
+    "time": UnitKind("s", '"5 ms" or 0.005', "s"),
+    "dimensionless": UnitKind("", "0.3", "1"),
 }
+
+
+def si_unit(kind: str) -> str:
+    """The SI unit of ``kind`` as written in results (``"Pa s"``, ``"N m/rad"``, ``"1"``)."""
+    return KINDS[kind].label
 
 
 @functools.lru_cache(maxsize=1)
@@ -79,6 +96,7 @@ _FAST_UNITS: dict[str, tuple[str, float]] = {
     "kg*m^2": ("kg*m^2", 1.0),
     "Pa*s/m^3": ("Pa*s/m^3", 1.0),
     "kg/m^4": ("kg/m^4", 1.0),
+    **{u: ("s", f) for u, f in {"s": 1.0, "ms": 0.001, "us": 1e-06, "µs": 1e-06}.items()},
     **{u: ("Hz", f) for u, f in {"Hz": 1.0, "kHz": 1000.0, "MHz": 1000000.0}.items()},
     **{u: ("m^3/s", f) for u, f in {
         "m^3/s": 1.0, "L/s": 0.0010000000000000002, "l/s": 0.0010000000000000002,
@@ -114,27 +132,68 @@ def _fast_si(text: str, si: str) -> float | None:
 
 
 def to_si(value: object, kind: str, where: str) -> float:
-    """Convert a model-file value to a float in SI units.
+    """Convert a number or a string with a unit to a float in SI units.
+
+    The one parser of "number or unit string" in pipefsi: model files, the
+    command line and study parameters all come here.
 
     Parameters
     ----------
     value : number or str
-        A bare number (SI) or a string with a unit.
+        A bare number (SI), a string holding a number (SI) or a string with
+        a unit (``"16.5 mm"``).
     kind : str
         One of :data:`KINDS`.
     where : str
         Location for messages, e.g. ``"system1.toml: [sections.tube] inner_diameter"``.
+
+    Returns
+    -------
+    float
+        The value in the SI unit of ``kind``.
 
     Raises
     ------
     ModelError
         Not a number, an unparsable unit, or a wrong dimension.
     """
-    si, example = KINDS[kind]
+    si, example, _ = KINDS[kind]
+    return _convert(value, si, where, kind.replace("_", " "), example)
+
+
+def to_unit(value: object, unit: str, where: str) -> float:
+    """Convert a number (taken as already in ``unit``) or a string with a unit to ``unit``.
+
+    For units that are no :data:`KINDS` entry (an impulse in ``N*s``, say).
+
+    Parameters
+    ----------
+    value : number or str
+        A bare number, a string holding a number, or a string with a unit.
+    unit : str
+        Target unit in pint's syntax (``"N*s"``).
+    where : str
+        Location for messages.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ModelError
+        Not a number, an unparsable unit, or a wrong dimension.
+    """
+    return _convert(value, unit, where, f"value in {unit}", f"a number or '1 {unit}'")
+
+
+def _convert(value: object, si: str, where: str, what: str, example: str) -> float:
     if isinstance(value, bool):
-        raise ModelError(f"{where}: expected a {kind.replace('_', ' ')} ({example}), got {value!r}")
+        raise ModelError(f"{where}: expected a {what} ({example}), got {value!r}")
     if isinstance(value, (int, float)):
         v = float(value)
+    elif isinstance(value, str) and (v := _plain_number(value)) is not None:
+        pass
     elif isinstance(value, str) and (v := _fast_si(value, si)) is not None:
         pass
     elif isinstance(value, str):
@@ -142,19 +201,25 @@ def to_si(value: object, kind: str, where: str) -> float:
         try:
             q = ureg.Quantity(value)
         except Exception:
-            raise ModelError(f"{where}: cannot read {value!r} as a {kind.replace('_', ' ')} "
+            raise ModelError(f"{where}: cannot read {value!r} as a {what} "
                              f"(expected e.g. {example})") from None
         try:
-            if si:
-                v = float(q.to(si).magnitude)
-            else:
-                v = float(q.to("dimensionless").magnitude)
+            v = float(q.to(si or "dimensionless").magnitude)
         except Exception:
-            raise ModelError(f"{where}: {value!r} is not a {kind.replace('_', ' ')} "
+            raise ModelError(f"{where}: {value!r} is not a {what} "
                              f"(expected units of {si or 'nothing'}, e.g. {example})") from None
     else:
-        raise ModelError(f"{where}: expected a {kind.replace('_', ' ')} ({example}), "
+        raise ModelError(f"{where}: expected a {what} ({example}), "
                          f"got {type(value).__name__} {value!r}")
     if not math.isfinite(v):
         raise ModelError(f"{where}: {value!r} is not finite")
     return v
+
+
+_PLAIN = re.compile(r"[ \t]*[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?[ \t]*",
+                    re.ASCII)
+
+
+def _plain_number(text: str) -> float | None:
+    """A string that is just a decimal number (SI), or None."""
+    return float(text) if _PLAIN.fullmatch(text) else None

@@ -1,6 +1,9 @@
 """Model variants by dotted parameter path (``Model.replace``).
 
-The same paths serve the model file, sweeps and the command line:
+A path is parsed by :func:`pipefsi.schema.resolve`, the one home of the
+parameters; this module sets (:func:`replace_path`) and reads
+(:func:`value_at`) the value it points at.  The same paths serve the model
+file, sweeps and the command line:
 ``fluid.density``, ``materials.steel.youngs_modulus``,
 ``sections.tube.wall_thickness``, ``nodes.N4.springs.uy``, ``nodes.B.mass``,
 ``nodes.A.accumulator.mean_pressure``, ``elements.V1.resistance`` and the
@@ -13,17 +16,12 @@ import dataclasses
 
 import numpy as np
 
+from . import schema
+from .elements.point import Orifice
 from .errors import ModelError
 from .materials import Section
 
-__all__ = ["replace_path", "damping_scaled"]
-
-
-def _dc_replace(obj, key: str, value, path: str):
-    names = {f.name for f in dataclasses.fields(obj) if f.init}
-    if key not in names:
-        raise ModelError(f"parameter '{path}': unknown key {key!r}; allowed: {', '.join(sorted(names))}")
-    return dataclasses.replace(obj, **{key: value})
+__all__ = ["replace_path", "value_at", "damping_scaled"]
 
 
 def _swap_sections(model, old_to_new: dict[int, Section]):
@@ -58,68 +56,131 @@ def _far_side(model, element: str) -> set[str]:
     return seen
 
 
+def _objects(model, t: schema.Target) -> list:
+    """The objects a path's parameter belongs to (several sections may share a material)."""
+    if t.owner == "fluid":
+        return [model.fluid]
+    if t.owner == "material":
+        objs = list({id(s.material): s.material for s in model.sections
+                     if s.material.name == t.name}.values())
+    elif t.owner == "section":
+        objs = [s for s in model.sections if s.name == t.name]
+    elif t.owner == "node":
+        objs = [model.node(t.name)]
+    elif t.owner == "accumulator":
+        nd = model.node(t.name)
+        if nd.accumulator is None:
+            raise ModelError(f"parameter '{t.path}': node {nd.name!r} has no accumulator")
+        objs = [nd.accumulator]
+    else:
+        el = model.element(t.name)
+        if (t.owner == "orifice") != isinstance(el, Orifice):
+            what = "an orifice" if isinstance(el, Orifice) else f"a {el.element_type}"
+            raise ModelError(f"parameter '{t.path}': element {t.name!r} is {what}, which has no "
+                             f"'{t.parameter.key}'; allowed: "
+                             f"{', '.join(schema.variable_keys('orifice' if isinstance(el, Orifice) else 'pipe'))}")
+        objs = [el]
+    if not objs:
+        raise ModelError(f"parameter '{t.path}': unknown {t.owner} {t.name!r}")
+    return objs
+
+
+def _changed(obj, t: schema.Target, value):
+    """``obj`` with the parameter of ``t`` set (and the keys it excludes cleared)."""
+    p = t.parameter
+    if t.dof is not None:
+        d = dict(getattr(obj, p.attr))
+        d[t.dof] = value
+        return dataclasses.replace(obj, **{p.attr: d})
+    clear = {schema.parameter(t.owner, k).attr: None for k in p.excludes}
+    return dataclasses.replace(obj, **{p.attr: value, **clear})
+
+
 def replace_path(model, path: str, value):
-    """Return a new model with the value at dotted ``path`` replaced (SI value)."""
-    parts = path.split(".")
-    head = parts[0]
-    if head == "fluid" and len(parts) == 2:
-        return model.with_changes(fluid=_dc_replace(model.fluid, parts[1], value, path))
-    if head == "materials" and len(parts) == 3:
-        mats = {id(s.material): s.material for s in model.sections if s.material.name == parts[1]}
-        if not mats:
-            raise ModelError(f"parameter '{path}': unknown material {parts[1]!r}")
-        new = {}
-        for s in model.sections:
-            if id(s.material) in mats:
-                new[id(s)] = dataclasses.replace(
-                    s, material=_dc_replace(s.material, parts[2], value, path))
-        return _swap_sections(model, new)
-    if head == "sections" and len(parts) == 3:
-        new = {}
-        for s in model.sections:
-            if s.name == parts[1]:
-                if parts[2] == "wall_thickness":
-                    new[id(s)] = dataclasses.replace(s, wall_thickness=value, outer_diameter=None)
-                elif parts[2] == "outer_diameter":
-                    new[id(s)] = dataclasses.replace(s, outer_diameter=value, wall_thickness=None)
-                else:
-                    new[id(s)] = _dc_replace(s, parts[2], value, path)
-        if not new:
-            raise ModelError(f"parameter '{path}': unknown section {parts[1]!r}")
-        return _swap_sections(model, new)
-    if head == "nodes" and len(parts) >= 3:
-        nd = model.node(parts[1])
-        key = parts[2]
-        if key in ("springs", "dampers") and len(parts) == 4:
-            d = dict(getattr(nd, key))
-            d[parts[3]] = value
-            new = dataclasses.replace(nd, **{key: d})
-        elif key == "accumulator" and len(parts) == 4:
-            if nd.accumulator is None:
-                raise ModelError(f"parameter '{path}': node {nd.name!r} has no accumulator")
-            new = dataclasses.replace(nd, accumulator=_dc_replace(nd.accumulator, parts[3], value, path))
-        elif len(parts) == 3:
-            new = _dc_replace(nd, key, value, path)
-        else:
-            raise ModelError(f"parameter '{path}': not a valid node path")
+    """A new model with the value at dotted ``path`` replaced.
+
+    Parameters
+    ----------
+    model : Model
+    path : str
+        A dotted parameter path (:func:`pipefsi.schema.resolve`).
+    value : float
+        The new value (SI).
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    ModelError
+        An unknown path, item or key, or a value outside the parameter's range.
+    """
+    t = schema.resolve(path)
+    if t.parameter.form == "derived":
+        return _set_length(model, t, value)
+    objs = _objects(model, t)
+    if t.owner == "fluid":
+        return model.with_changes(fluid=_changed(model.fluid, t, value))
+    if t.owner == "material":
+        new_mat = {id(m): _changed(m, t, value) for m in objs}
+        return _swap_sections(model, {id(s): dataclasses.replace(s, material=new_mat[id(s.material)])
+                                      for s in model.sections if id(s.material) in new_mat})
+    if t.owner == "section":
+        return _swap_sections(model, {id(s): _changed(s, t, value) for s in objs})
+    if t.owner in ("node", "accumulator"):
+        nd = model.node(t.name)
+        new = _changed(nd, t, value) if t.owner == "node" else dataclasses.replace(
+            nd, accumulator=_changed(nd.accumulator, t, value))
         return model.with_changes(nodes=[new if n.name == nd.name else n for n in model.nodes])
-    if head == "elements" and len(parts) == 3:
-        el = model.element(parts[1])
-        if parts[2] == "length":
-            if getattr(el, "section", None) is None:
-                raise ModelError(f"parameter '{path}': an orifice has no length")
-            L = float(value)
-            if not L > 0:
-                raise ModelError(f"parameter '{path}': length must be > 0, got {value!r}")
-            shift = model.axis(el.name) * (L - model.length(el.name))
-            far = _far_side(model, el.name)
-            nodes = [dataclasses.replace(n, position=tuple(np.add(n.position, shift)))
-                     if n.name in far else n for n in model.nodes]
-            return model.with_changes(nodes=nodes)
-        new = _dc_replace(el, parts[2], value, path)
-        return model.with_changes(elements=[new if e.name == el.name else e for e in model.elements])
-    raise ModelError(f"parameter '{path}': unknown path; expected fluid.KEY, materials.NAME.KEY, "
-                     "sections.NAME.KEY, nodes.NAME.KEY or elements.NAME.KEY")
+    el = objs[0]
+    new = _changed(el, t, value)
+    return model.with_changes(elements=[new if e.name == el.name else e for e in model.elements])
+
+
+def _set_length(model, t: schema.Target, value):
+    el = _objects(model, t)[0]
+    L = schema.check_value(f"parameter '{t.path}'", t.parameter, value)
+    shift = model.axis(el.name) * (L - model.length(el.name))
+    far = _far_side(model, el.name)
+    nodes = [dataclasses.replace(n, position=tuple(np.add(n.position, shift)))
+             if n.name in far else n for n in model.nodes]
+    return model.with_changes(nodes=nodes)
+
+
+def value_at(model, path: str) -> float:
+    """The value in use at dotted ``path`` (SI): given, or derived (a default in use).
+
+    Parameters
+    ----------
+    model : Model
+    path : str
+        A dotted parameter path (:func:`pipefsi.schema.resolve`).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ModelError
+        An unknown path or item, or no value there (an absent optional key
+        without a derived value).
+    """
+    t = schema.resolve(path)
+    p = t.parameter
+    if p.form == "derived":
+        _objects(model, t)
+        return float(model.length(t.name))
+    obj = _objects(model, t)[0]
+    if t.dof is not None:
+        return float(getattr(obj, p.attr).get(t.dof, 0.0))
+    v = getattr(obj, p.attr)
+    if v is None and p.in_use is not None:
+        v = p.in_use(obj, model.fluid)
+    if v is None:
+        raise ModelError(f"parameter '{path}': the model has no value there to start from")
+    return float(v)
 
 
 def damping_scaled(model, t: float):
@@ -130,7 +191,6 @@ def damping_scaled(model, t: float):
     orifice resistances.  The eigensolver follows the natural frequencies
     of the conservative model (``t = 0``) to the given one by continuation.
     """
-    from .elements.point import Orifice
     t = float(t)
     fl = model.fluid
     fluid = dataclasses.replace(fl, loss_factor=fl.loss_factor * t, viscosity=fl.viscosity * t)

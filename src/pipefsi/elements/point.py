@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ModelError
-from ..materials import Fluid, _positive
+from .. import schema
+from ..materials import Fluid
 
 __all__ = ["Accumulator", "Orifice"]
 
@@ -38,7 +38,7 @@ class Accumulator:
         Mean line pressure ``p_mean >= p0`` [Pa] about which the gas is
         linearised.
     polytropic_index : float, optional
-        ``n``; 1.4 (adiabatic) by default.
+        ``n``, ``1 <= n <= 5/3``; 1.4 (adiabatic nitrogen or air) by default.
     neck_length, neck_diameter : float, optional
         Neck size [m]; give both or neither.  Sets ``Ln = rho_f ln / An``.
     neck_inertance : float, optional
@@ -49,6 +49,8 @@ class Accumulator:
         a neck size or viscosity.
     mass : float, optional
         Mass of the accumulator body [kg], added to the node.
+    owner : str, optional
+        Label used in messages (``"node 'ACC' accumulator"``).
     """
 
     precharge_pressure: float
@@ -63,28 +65,7 @@ class Accumulator:
     owner: str = field(default="accumulator", compare=False)
 
     def __post_init__(self) -> None:
-        o = self.owner
-        for key in ("precharge_pressure", "precharge_volume", "mean_pressure", "polytropic_index"):
-            object.__setattr__(self, key, _positive(o, key, getattr(self, key)))
-        object.__setattr__(self, "mass", _positive(o, "mass", self.mass, allow_zero=True))
-        if self.neck_resistance is not None:
-            object.__setattr__(self, "neck_resistance",
-                               _positive(o, "neck_resistance", self.neck_resistance, allow_zero=True))
-        if self.mean_pressure < self.precharge_pressure:
-            raise ModelError(f"{o}: 'mean_pressure' ({self.mean_pressure} Pa) must be at least "
-                             f"'precharge_pressure' ({self.precharge_pressure} Pa); below it the "
-                             "gas is not compressed and the accumulator is inactive")
-        if (self.neck_length is None) != (self.neck_diameter is None):
-            raise ModelError(f"{o}: give both 'neck_length' and 'neck_diameter', or neither")
-        if self.neck_length is not None:
-            if self.neck_inertance is not None:
-                raise ModelError(f"{o}: give the neck size or 'neck_inertance', not both")
-            object.__setattr__(self, "neck_length", _positive(o, "neck_length", self.neck_length))
-            object.__setattr__(self, "neck_diameter",
-                               _positive(o, "neck_diameter", self.neck_diameter))
-        if self.neck_inertance is not None:
-            object.__setattr__(self, "neck_inertance",
-                               _positive(o, "neck_inertance", self.neck_inertance, allow_zero=True))
+        schema.apply(self, "accumulator", self.owner)
 
     @property
     def gas_volume(self) -> float:
@@ -142,6 +123,11 @@ class Orifice:
         about ``Q_mean`` gives ``R = rho Q_mean / (Cd^2 A^2)``.
     inertance : float, optional
         ``L`` [kg/m^4].
+
+    Attributes
+    ----------
+    element_type : str
+        ``"orifice"``.
     """
 
     name: str
@@ -152,28 +138,23 @@ class Orifice:
     discharge_coefficient: float | None = None
     diameter: float | None = None
     mean_flow: float | None = None
-    kind: str = field(default="orifice", init=False)
+    element_type: str = field(default="orifice", init=False)
 
     def __post_init__(self) -> None:
-        o = f"element '{self.name}'"
-        op = (self.discharge_coefficient, self.diameter, self.mean_flow)
-        if self.resistance is not None:
-            if any(v is not None for v in op):
-                raise ModelError(f"{o}: give 'resistance' or the operating point "
-                                 "(discharge_coefficient, diameter, mean_flow), not both")
-            object.__setattr__(self, "resistance",
-                               _positive(o, "resistance", self.resistance, allow_zero=True))
-        else:
-            if any(v is None for v in op):
-                raise ModelError(f"{o}: give 'resistance' [Pa s/m^3], or all of "
-                                 "'discharge_coefficient', 'diameter' and 'mean_flow'")
-            object.__setattr__(self, "discharge_coefficient",
-                               _positive(o, "discharge_coefficient", self.discharge_coefficient))
-            object.__setattr__(self, "diameter", _positive(o, "diameter", self.diameter))
-            object.__setattr__(self, "mean_flow",
-                               _positive(o, "mean_flow", abs(float(self.mean_flow)), allow_zero=True))
-        object.__setattr__(self, "inertance",
-                           _positive(o, "inertance", self.inertance, allow_zero=True))
+        if self.mean_flow is not None:
+            try:    # the direction of the mean flow does not matter
+                object.__setattr__(self, "mean_flow", abs(float(self.mean_flow)))
+            except (TypeError, ValueError):
+                pass  # schema.apply names it
+        schema.apply(self, "orifice", f"element '{self.name}'")
+
+    @property
+    def kind(self) -> str:
+        """Deprecated alias of :attr:`element_type`."""
+        import warnings
+        warnings.warn("Orifice.kind is deprecated; use element_type", DeprecationWarning,
+                      stacklevel=2)
+        return self.element_type
 
     def linear_resistance(self, fluid: Fluid) -> float:
         """``R`` [Pa s/m^3]: given, or ``rho Q_mean / (Cd^2 A^2)``."""

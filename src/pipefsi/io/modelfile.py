@@ -1,7 +1,7 @@
 """Model file format 1 (TOML), a thin layer over ``from_dict`` / ``to_dict``.
 
-The contract is ``docs/model-format.md``; the full key reference is
-``docs/model-format.md``.  Bare numbers are SI, strings with units are
+The key reference is ``docs/model-format.md``, generated from the
+parameter schema (:mod:`pipefsi.schema`), which this module reads and writes by.  Bare numbers are SI, strings with units are
 converted by pint (:mod:`pipefsi.units`).  Every error names the file, the
 table and the key, and what is allowed.
 """
@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..elements.point import Accumulator, Orifice
-from ..errors import ModelError
+from .. import schema
+from ..errors import ModelError, PipefsiWarning
 from ..materials import Fluid, Material, Section
 from ..model import Hose, Model, Node, Pipe
 from ..state import NODE_DOFS
@@ -26,28 +28,14 @@ __all__ = ["from_dict", "to_dict", "load", "loads", "save", "dumps", "FORMAT"]
 
 FORMAT = 1
 
-# key -> unit kind, per table (the order is the order of writing)
-_FLUID = {"density": "density", "bulk_modulus": "pressure", "viscosity": "viscosity",
-          "friction": None, "loss_factor": "dimensionless"}
-_MATERIAL = {"density": "density", "youngs_modulus": "pressure", "poisson_ratio": "dimensionless",
-             "shear_modulus": "pressure", "hoop_modulus": "pressure",
-             "loss_factor": "dimensionless"}
-_SECTION = {"inner_diameter": "length", "wall_thickness": "length", "outer_diameter": "length",
-            "material": None, "shear_coefficient": "dimensionless", "wave_speed": "velocity",
-            "wall": None}
-_NODE = {"name": None, "position": "length", "fixed": None, "springs": None, "dampers": None,
-         "mass": "mass", "inertia": "inertia", "fluid": None, "accumulator": None}
-_ACCUMULATOR = {"precharge_pressure": "pressure", "precharge_volume": "volume",
-                "mean_pressure": "pressure", "polytropic_index": "dimensionless",
-                "neck_length": "length", "neck_diameter": "length",
-                "neck_inertance": "inertance", "neck_resistance": "resistance", "mass": "mass"}
-_ELEMENT = {"type": None, "name": None, "from": None, "to": None, "section": None,
-            "resistance": "resistance", "inertance": "inertance",
-            "discharge_coefficient": "dimensionless", "diameter": "length",
-            "mean_flow": "flow"}
-_ORIFICE_ONLY = ("resistance", "inertance", "discharge_coefficient", "diameter", "mean_flow")
 _TOP = ("pipefsi", "fluid", "materials", "sections", "nodes", "elements")
 _TRANSLATIONAL = ("ux", "uy", "uz")
+
+
+def _keys(*owners: str) -> tuple[str, ...]:
+    """File keys of the owners' tables, in file order (from the schema)."""
+    return tuple(dict.fromkeys(k for o in owners for k, p in schema.parameters(o).items()
+                               if p.in_file))
 
 
 class _Ctx:
@@ -75,12 +63,25 @@ def _check_keys(ctx: _Ctx, d: dict, allowed, table: str) -> None:
             raise ctx.fail(table, k, f"unknown key; allowed: {', '.join(allowed)}")
 
 
-def _num(ctx: _Ctx, d: dict, key: str, kind: str, table: str, default=None, required=False):
-    if key not in d:
-        if required:
-            raise ctx.fail(table, key, "is required")
-        return default
-    return to_si(d[key], kind, ctx.at(table, key))
+def _values(ctx: _Ctx, d: dict, owner: str, table: str) -> dict[str, Any]:
+    """The numbers and texts of an ``owner`` table, as keyword arguments (SI).
+
+    Keys that are absent keep the constructor's default; a required key
+    that is absent is an error.  Structured keys (positions, DOF tables,
+    references, sub-tables) are read by the caller.
+    """
+    out: dict[str, Any] = {}
+    for key, p in schema.parameters(owner).items():
+        if p.form == "number":
+            if key in d:
+                out[p.attr] = to_si(d[key], p.kind, ctx.at(table, key))
+            elif p.required:
+                raise ctx.fail(table, key, "is required")
+        elif p.form == "text":
+            v = _text(ctx, d, key, table, allowed=p.choices, required=p.required)
+            if v is not None:
+                out[p.attr] = v
+    return out
 
 
 def _text(ctx: _Ctx, d: dict, key: str, table: str, allowed=None, required=False, default=None):
@@ -104,11 +105,8 @@ def _dof_table(ctx: _Ctx, value: Any, table: str, key: str) -> dict[str, float]:
         if dof not in NODE_DOFS:
             raise ctx.fail(table, f"{key}.{dof}", f"unknown degree of freedom; allowed: "
                                                   f"{', '.join(NODE_DOFS)}")
-        if key == "springs":
-            kind = "stiffness" if dof in _TRANSLATIONAL else "rotational_stiffness"
-        else:
-            kind = "damping" if dof in _TRANSLATIONAL else "rotational_damping"
-        out[dof] = to_si(v, kind, ctx.at(table, f"{key}.{dof}"))
+        kinds = schema.parameter("node", key).dof_kinds
+        out[dof] = to_si(v, kinds[dof not in _TRANSLATIONAL], ctx.at(table, f"{key}.{dof}"))
     return out
 
 
@@ -142,43 +140,26 @@ def from_dict(data: dict, source: str = "<model>") -> Model:
     if "fluid" not in data:
         raise ModelError(f"{source}: [fluid] is required (density, bulk_modulus)")
     fl = _table(ctx, data["fluid"], "fluid")
-    _check_keys(ctx, fl, tuple(_FLUID), "fluid")
-    fluid = _wrap(ctx, "fluid", lambda: Fluid(
-        _num(ctx, fl, "density", "density", "fluid", required=True),
-        _num(ctx, fl, "bulk_modulus", "pressure", "fluid", required=True),
-        _num(ctx, fl, "viscosity", "viscosity", "fluid", default=0.0),
-        _text(ctx, fl, "friction", "fluid", allowed=("laminar", "none"), default="laminar"),
-        _num(ctx, fl, "loss_factor", "dimensionless", "fluid", default=0.0)))
+    _check_keys(ctx, fl, _keys("fluid"), "fluid")
+    fluid = _wrap(ctx, "fluid", lambda: Fluid(**_values(ctx, fl, "fluid", "fluid")))
     materials = {}
     for mname, md in _table(ctx, data.get("materials", {}), "materials").items():
         t = f"materials.{mname}"
         md = _table(ctx, md, t)
-        _check_keys(ctx, md, tuple(_MATERIAL), t)
+        _check_keys(ctx, md, _keys("material"), t)
         materials[mname] = _wrap(ctx, t, lambda md=md, t=t, mname=mname: Material(
-            _num(ctx, md, "density", "density", t, required=True),
-            _num(ctx, md, "youngs_modulus", "pressure", t, required=True),
-            _num(ctx, md, "poisson_ratio", "dimensionless", t, required=True),
-            shear_modulus=_num(ctx, md, "shear_modulus", "pressure", t),
-            hoop_modulus=_num(ctx, md, "hoop_modulus", "pressure", t),
-            loss_factor=_num(ctx, md, "loss_factor", "dimensionless", t, default=0.0),
-            name=mname))
+            **_values(ctx, md, "material", t), name=mname))
     sections = {}
     for sname, sd in _table(ctx, data.get("sections", {}), "sections").items():
         t = f"sections.{sname}"
         sd = _table(ctx, sd, t)
-        _check_keys(ctx, sd, tuple(_SECTION), t)
+        _check_keys(ctx, sd, _keys("section"), t)
         mat = _text(ctx, sd, "material", t, required=True)
         if mat not in materials:
             raise ctx.fail(t, "material", f"unknown material {mat!r}; defined: "
                                           f"{', '.join(materials) or 'none'}")
         sections[sname] = _wrap(ctx, t, lambda sd=sd, t=t, sname=sname, mat=mat: Section(
-            _num(ctx, sd, "inner_diameter", "length", t, required=True), materials[mat],
-            wall_thickness=_num(ctx, sd, "wall_thickness", "length", t),
-            outer_diameter=_num(ctx, sd, "outer_diameter", "length", t),
-            shear_coefficient=_num(ctx, sd, "shear_coefficient", "dimensionless", t),
-            wave_speed=_num(ctx, sd, "wave_speed", "velocity", t),
-            wall=_text(ctx, sd, "wall", t, allowed=("thick", "thin"), default="thick"),
-            name=sname))
+            material=materials[mat], **_values(ctx, sd, "section", t), name=sname))
     raw_nodes = data.get("nodes", [])
     if not isinstance(raw_nodes, list) or not raw_nodes:
         raise ModelError(f"{source}: [[nodes]] is required: one table per node with name and position")
@@ -191,14 +172,26 @@ def from_dict(data: dict, source: str = "<model>") -> Model:
 
 
 def _wrap(ctx: _Ctx, table: str | None, build):
-    """Run a constructor, prefixing its ModelError with the file (and table)."""
-    try:
-        return build()
-    except ModelError as exc:
-        msg = str(exc)
+    """Run a constructor, prefixing its ModelError and its warnings with the file (and table)."""
+    def where(msg: str) -> str:
         if msg.startswith(ctx.source + ":"):
-            raise
-        raise ModelError(f"{ctx.source}: " + (f"[{table}] " if table else "") + msg) from None
+            return msg
+        return f"{ctx.source}: " + (f"[{table}] " if table else "") + msg
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            out = build()
+        except ModelError as exc:
+            msg = str(exc)
+            if msg.startswith(ctx.source + ":"):
+                raise
+            raise ModelError(where(msg)) from None
+    for w in caught:
+        if issubclass(w.category, PipefsiWarning):
+            warnings.warn(w.category(where(str(w.message))), stacklevel=4)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return out
 
 
 def _node(ctx: _Ctx, nd: Any, i: int) -> Node:
@@ -208,7 +201,7 @@ def _node(ctx: _Ctx, nd: Any, i: int) -> Node:
     if not isinstance(name, str) or not name:
         raise ctx.fail(t0, "name", "is required: a non-empty string")
     t = f"nodes {name}"
-    _check_keys(ctx, nd, tuple(_NODE), t)
+    _check_keys(ctx, nd, _keys("node"), t)
     pos = nd.get("position")
     if not isinstance(pos, list) or len(pos) != 3:
         raise ctx.fail(t, "position", "is required: three coordinates [x, y, z] (m, or strings "
@@ -242,21 +235,12 @@ def _node(ctx: _Ctx, nd: Any, i: int) -> Node:
     if "accumulator" in nd:
         ta = f"{t} accumulator"
         ad = _table(ctx, nd["accumulator"], ta)
-        _check_keys(ctx, ad, tuple(_ACCUMULATOR), ta)
-        acc = _wrap(ctx, ta, lambda: Accumulator(
-            _num(ctx, ad, "precharge_pressure", "pressure", ta, required=True),
-            _num(ctx, ad, "precharge_volume", "volume", ta, required=True),
-            _num(ctx, ad, "mean_pressure", "pressure", ta, required=True),
-            polytropic_index=_num(ctx, ad, "polytropic_index", "dimensionless", ta, default=1.4),
-            neck_length=_num(ctx, ad, "neck_length", "length", ta),
-            neck_diameter=_num(ctx, ad, "neck_diameter", "length", ta),
-            neck_inertance=_num(ctx, ad, "neck_inertance", "inertance", ta),
-            neck_resistance=_num(ctx, ad, "neck_resistance", "resistance", ta),
-            mass=_num(ctx, ad, "mass", "mass", ta, default=0.0), owner=f"node '{name}' accumulator"))
+        _check_keys(ctx, ad, _keys("accumulator"), ta)
+        acc = _wrap(ctx, ta, lambda: Accumulator(**_values(ctx, ad, "accumulator", ta),
+                                                 owner=f"node '{name}' accumulator"))
     return _wrap(ctx, t, lambda: Node(
-        name, position, fixed=fixed, springs=springs, dampers=dampers,
-        mass=_num(ctx, nd, "mass", "mass", t, default=0.0), inertia=inertia,
-        fluid=_text(ctx, nd, "fluid", t, allowed=("closed", "open")), accumulator=acc))
+        name, position, fixed=fixed, springs=springs, dampers=dampers, inertia=inertia,
+        accumulator=acc, **_values(ctx, nd, "node", t)))
 
 
 def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
@@ -266,28 +250,24 @@ def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
     if not isinstance(name, str) or not name:
         raise ctx.fail(t0, "name", "must be a non-empty string")
     t = f"elements {name}"
-    _check_keys(ctx, ed, tuple(_ELEMENT), t)
-    kind = _text(ctx, ed, "type", t, allowed=("pipe", "hose", "orifice"), required=True)
+    _check_keys(ctx, ed, _keys("element", "pipe", "orifice"), t)
+    etype = _text(ctx, ed, "type", t, allowed=schema.parameter("element", "type").choices,
+                  required=True)
     start = _text(ctx, ed, "from", t, required=True)
     end = _text(ctx, ed, "to", t, required=True)
-    if kind == "orifice":
-        for k in ("section",):
-            if k in ed:
-                raise ctx.fail(t, k, "an orifice has no section")
-        return _wrap(ctx, t, lambda: Orifice(
-            name, start, end, _num(ctx, ed, "resistance", "resistance", t),
-            _num(ctx, ed, "inertance", "inertance", t, default=0.0),
-            discharge_coefficient=_num(ctx, ed, "discharge_coefficient", "dimensionless", t),
-            diameter=_num(ctx, ed, "diameter", "length", t),
-            mean_flow=_num(ctx, ed, "mean_flow", "flow", t)))
-    for k in _ORIFICE_ONLY:
-        if k in ed:
-            raise ctx.fail(t, k, f"only an orifice has '{k}'")
+    own, other = ("orifice", "pipe") if etype == "orifice" else ("pipe", "orifice")
+    for k in schema.parameters(other):
+        if k in ed and k not in schema.parameters(own):
+            raise ctx.fail(t, k, "an orifice has no section" if etype == "orifice"
+                           else f"only an orifice has '{k}'")
+    if etype == "orifice":
+        return _wrap(ctx, t, lambda: Orifice(name, start, end,
+                                             **_values(ctx, ed, "orifice", t)))
     sec = _text(ctx, ed, "section", t, required=True)
     if sec not in sections:
         raise ctx.fail(t, "section", f"unknown section {sec!r}; defined: "
                                      f"{', '.join(sections) or 'none'}")
-    cls = Hose if kind == "hose" else Pipe
+    cls = Hose if etype == "hose" else Pipe
     return cls(name, start, end, sections[sec])
 
 
@@ -312,19 +292,35 @@ def load(path: str | Path) -> Model:
 
 
 # ------------------------------------------------------------------ writing
+def _written(obj: Any, owner: str) -> dict[str, Any]:
+    """The numbers and texts of ``obj`` that the file states: required ones, and
+    optional ones that are given and differ from the default (from the schema)."""
+    out: dict[str, Any] = {}
+    for key, p in schema.parameters(owner).items():
+        if p.form not in ("number", "text"):
+            continue
+        v = getattr(obj, p.attr)
+        if v is not None and (p.required or v != p.default):
+            out[key] = v
+    return out
+
+
 def to_dict(model: Model) -> dict:
-    """The format-1 dictionary of ``model`` (SI numbers); ``from_dict`` inverts it."""
+    """The format-1 dictionary of ``model`` (SI numbers); ``from_dict`` inverts it.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    dict
+        As ``tomllib.loads`` would return for the file :func:`dumps` writes.
+    """
     out: dict[str, Any] = {"pipefsi": {"format": FORMAT}}
     if model.name:
         out["pipefsi"]["name"] = model.name
-    fl = model.fluid
-    out["fluid"] = {"density": fl.density, "bulk_modulus": fl.bulk_modulus}
-    if fl.viscosity:
-        out["fluid"]["viscosity"] = fl.viscosity
-    if fl.friction != "laminar":
-        out["fluid"]["friction"] = fl.friction
-    if fl.loss_factor:
-        out["fluid"]["loss_factor"] = fl.loss_factor
+    out["fluid"] = _written(model.fluid, "fluid")
     mats: dict[str, dict] = {}
     secs: dict[str, dict] = {}
     sec_names: dict[int, str] = {}
@@ -334,27 +330,10 @@ def to_dict(model: Model) -> dict:
         if id(m) not in mat_names:
             mname = _unique(m.name or "material", mats)
             mat_names[id(m)] = mname
-            md = {"density": m.density, "youngs_modulus": m.youngs_modulus,
-                  "poisson_ratio": m.poisson_ratio}
-            for k in ("shear_modulus", "hoop_modulus"):
-                if getattr(m, k) is not None:
-                    md[k] = getattr(m, k)
-            if m.loss_factor:
-                md["loss_factor"] = m.loss_factor
-            mats[mname] = md
+            mats[mname] = _written(m, "material")
         sname = _unique(sec.name or "section", secs)
         sec_names[id(sec)] = sname
-        sd: dict[str, Any] = {"inner_diameter": sec.inner_diameter, "material": mat_names[id(m)]}
-        if sec.wall_thickness is not None:
-            sd["wall_thickness"] = sec.wall_thickness
-        else:
-            sd["outer_diameter"] = sec.outer_diameter
-        for k in ("shear_coefficient", "wave_speed"):
-            if getattr(sec, k) is not None:
-                sd[k] = getattr(sec, k)
-        if sec.wall != "thick":
-            sd["wall"] = sec.wall
-        secs[sname] = sd
+        secs[sname] = {"material": mat_names[id(m)], **_written(sec, "section")}
     out["materials"] = mats
     out["sections"] = secs
     nodes = []
@@ -366,39 +345,21 @@ def to_dict(model: Model) -> dict:
             d["springs"] = dict(nd.springs)
         if nd.dampers:
             d["dampers"] = dict(nd.dampers)
-        if nd.mass:
-            d["mass"] = nd.mass
         if np.any(nd.inertia):
             I = np.asarray(nd.inertia)
             d["inertia"] = list(np.diag(I)) if np.allclose(I, np.diag(np.diag(I))) else I.tolist()
-        if nd.fluid:
-            d["fluid"] = nd.fluid
+        d.update(_written(nd, "node"))
         if nd.accumulator is not None:
-            a = nd.accumulator
-            ad = {"precharge_pressure": a.precharge_pressure, "precharge_volume": a.precharge_volume,
-                  "mean_pressure": a.mean_pressure, "polytropic_index": a.polytropic_index}
-            for k in ("neck_length", "neck_diameter", "neck_inertance"):
-                if getattr(a, k) is not None:
-                    ad[k] = getattr(a, k)
-            if a.neck_resistance is not None:
-                ad["neck_resistance"] = a.neck_resistance
-            if a.mass:
-                ad["mass"] = a.mass
-            d["accumulator"] = ad
+            d["accumulator"] = _written(nd.accumulator, "accumulator")
         nodes.append(d)
     out["nodes"] = nodes
     els = []
     for el in model.elements:
+        e = {"type": el.element_type, "name": el.name, "from": el.start, "to": el.end}
         if isinstance(el, Orifice):
-            e = {"type": "orifice", "name": el.name, "from": el.start, "to": el.end}
-            for k in ("resistance", "discharge_coefficient", "diameter", "mean_flow"):
-                if getattr(el, k) is not None:
-                    e[k] = getattr(el, k)
-            if el.inertance:
-                e["inertance"] = el.inertance
+            e.update(_written(el, "orifice"))
         else:
-            e = {"type": el.kind, "name": el.name, "from": el.start, "to": el.end,
-                 "section": sec_names[id(el.section)]}
+            e["section"] = sec_names[id(el.section)]
         els.append(e)
     out["elements"] = els
     return out

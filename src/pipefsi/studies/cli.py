@@ -1,4 +1,4 @@
-"""The ``pipefsi sweep`` command (docs/model-format.md, "sweep")."""
+"""The ``pipefsi sweep`` command (docs/model-format.md, "Commands"; docs/studies.md)."""
 
 from __future__ import annotations
 

@@ -3,9 +3,10 @@
 A parameter is a dotted path into the model (``materials.steel.youngs_modulus``,
 ``sections.tube.wall_thickness``, ``nodes.C1.springs.uy``,
 ``elements.V1.resistance``, ``nodes.ACC.accumulator.mean_pressure`` or the
-derived ``elements.H1.length``; see :mod:`pipefsi.variants`).  Values are SI;
-text values may carry units (``"0.3 m:0.9 m:7"``), converted with the unit
-kind the path has in the model file.
+derived ``elements.H1.length``).  Paths, their unit kinds and their ranges
+come from the parameter schema (:mod:`pipefsi.schema`), values from
+:func:`pipefsi.variants.value_at`.  Values are SI; text values may carry
+units (``"0.3 m:0.9 m:7"``), converted with the unit kind of the path.
 """
 
 from __future__ import annotations
@@ -14,71 +15,40 @@ import math
 
 import numpy as np
 
+from .. import schema
 from ..errors import ModelError
-from ..io import modelfile as _mf
-from ..units import to_si
+from ..units import KINDS, to_si
+from ..variants import value_at
 
 __all__ = ["path_kind", "parse_values", "current_value", "grid_points", "random_points",
            "latin_hypercube_points", "SI_UNITS"]
 
-# SI unit written in results, per unit kind
-SI_UNITS = {
-    "length": "m", "pressure": "Pa", "density": "kg/m^3", "volume": "m^3", "mass": "kg",
-    "viscosity": "Pa s", "velocity": "m/s", "stiffness": "N/m", "rotational_stiffness": "N m/rad",
-    "damping": "N s/m", "rotational_damping": "N m s/rad", "inertia": "kg m^2",
-    "resistance": "Pa s/m^3", "inertance": "kg/m^4", "frequency": "Hz", "flow": "m^3/s",
-    "dimensionless": "1",
-}
+#: SI unit written in results, per unit kind (a view of :data:`pipefsi.units.KINDS`)
+SI_UNITS = {kind: k.label for kind, k in KINDS.items()}
 
 
 def path_kind(path: str) -> str:
-    """Unit kind of the value at a dotted model path (as in the model file).
+    """Unit kind of the value at a dotted model path (:func:`pipefsi.schema.resolve`).
+
+    Parameters
+    ----------
+    path : str
+
+    Returns
+    -------
+    str
+        A key of :data:`pipefsi.units.KINDS`.
 
     Raises
     ------
     ModelError
         For a path whose last key is not a numeric model value.
     """
-    parts = path.split(".")
-    head, key = parts[0], parts[-1]
-    table = None
-    if head == "fluid" and len(parts) == 2:
-        table = _mf._FLUID
-    elif head == "materials" and len(parts) == 3:
-        table = _mf._MATERIAL
-    elif head == "sections" and len(parts) == 3:
-        table = _mf._SECTION
-    elif head == "elements" and len(parts) == 3:
-        if key == "length":
-            return "length"
-        table = _mf._ELEMENT
-    elif head == "nodes" and len(parts) == 4 and parts[2] in ("springs", "dampers"):
-        rot = key in ("rx", "ry", "rz")
-        if parts[2] == "springs":
-            return "rotational_stiffness" if rot else "stiffness"
-        return "rotational_damping" if rot else "damping"
-    elif head == "nodes" and len(parts) == 4 and parts[2] == "accumulator":
-        table = _mf._ACCUMULATOR
-    elif head == "nodes" and len(parts) == 3:
-        table = _mf._NODE
-    if table is None:
-        raise ModelError(f"parameter '{path}': unknown path; expected fluid.KEY, materials.NAME.KEY, "
-                         "sections.NAME.KEY, nodes.NAME.KEY, nodes.NAME.springs.DOF, "
-                         "nodes.NAME.accumulator.KEY or elements.NAME.KEY")
-    kind = table.get(key)
-    if kind is None or key == "position":
-        allowed = sorted(k for k, v in table.items() if v is not None and k != "position")
-        raise ModelError(f"parameter '{path}': {key!r} is not a numeric value that can be varied; "
-                         f"allowed keys here: {', '.join(allowed)}")
-    return kind
+    return schema.resolve(path).kind
 
 
 def _one(text: str, kind: str, where: str) -> float:
-    text = text.strip()
-    try:
-        return float(text)
-    except ValueError:
-        return to_si(text, kind, where)
+    return to_si(text.strip(), kind, where)
 
 
 def parse_values(text: str, kind: str, where: str = "command line") -> np.ndarray:
@@ -117,44 +87,18 @@ def parse_values(text: str, kind: str, where: str = "command line") -> np.ndarra
 
 
 def current_value(model, path: str) -> float:
-    """The model's present value at ``path`` (SI), e.g. the start of a fit."""
-    parts = path.split(".")
-    head = parts[0]
-    if head == "elements" and len(parts) == 3 and parts[2] == "length":
-        model.element(parts[1])
-        return float(model.length(parts[1]))
-    if head == "fluid":
-        obj = model.fluid
-    elif head == "materials":
-        mats = [s.material for s in model.sections if s.material.name == parts[1]]
-        if not mats:
-            raise ModelError(f"parameter '{path}': unknown material {parts[1]!r}")
-        obj = mats[0]
-    elif head == "sections":
-        secs = [s for s in model.sections if s.name == parts[1]]
-        if not secs:
-            raise ModelError(f"parameter '{path}': unknown section {parts[1]!r}")
-        obj = secs[0]
-        if parts[2] == "wall_thickness":
-            return float(obj.thickness)
-        if parts[2] == "outer_diameter":
-            return float(obj.inner_diameter + 2 * obj.thickness)
-    elif head == "nodes":
-        obj = model.node(parts[1])
-        if len(parts) == 4 and parts[2] in ("springs", "dampers"):
-            return float(getattr(obj, parts[2]).get(parts[3], 0.0))
-        if len(parts) == 4 and parts[2] == "accumulator":
-            if obj.accumulator is None:
-                raise ModelError(f"parameter '{path}': node {obj.name!r} has no accumulator")
-            obj = obj.accumulator
-    elif head == "elements":
-        obj = model.element(parts[1])
-    else:
-        raise ModelError(f"parameter '{path}': unknown path")
-    v = getattr(obj, parts[-1], None)
-    if v is None:
-        raise ModelError(f"parameter '{path}': the model has no value there to start from")
-    return float(v)
+    """The model's value in use at ``path`` (SI), e.g. the start of a fit.
+
+    Parameters
+    ----------
+    model : Model
+    path : str
+
+    Returns
+    -------
+    float
+    """
+    return value_at(model, path)
 
 
 def grid_points(values: dict[str, np.ndarray]) -> list[dict[str, float]]:

@@ -1,4 +1,4 @@
-"""The ``pipefsi transient`` command (docs/model-format.md, "transient").
+"""The ``pipefsi transient`` command (docs/model-format.md, "Commands"; docs/transient.md).
 
 A thin shell over :func:`pipefsi.transient`: argument parsing, the model
 file, a table or the JSON contract on stdout, ``-o`` results and
@@ -8,7 +8,6 @@ file, a table or the JSON contract on stdout, ``-o`` results and
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 from ..errors import ModelError
@@ -59,18 +58,8 @@ def add_parser(sub) -> None:
 
 def _quantity(text: str, unit: str, what: str) -> float:
     """A number (SI) or a string with a unit, converted to ``unit``."""
-    try:
-        v = float(text)
-    except ValueError:
-        from ..units import _registry
-        try:
-            v = float(_registry().Quantity(text).to(unit).magnitude)
-        except Exception:
-            raise ModelError(f"command line: {what} {text!r}: expected a number (SI) or a "
-                             f"value with units of {unit}") from None
-    if not math.isfinite(v):
-        raise ModelError(f"command line: {what} {text!r} is not finite")
-    return v
+    from ..units import to_unit
+    return to_unit(text, unit, f"command line: {what}")
 
 
 def _csv(ds) -> str:

@@ -245,18 +245,5 @@ def parse_signal(text: str, amplitude: float = 1.0) -> Signal:
 
 def parse_time(text: str | float, where: str) -> float:
     """A time [s] from a number or a string with a unit (``"5 ms"``)."""
-    if isinstance(text, (int, float)) and not isinstance(text, bool):
-        v = float(text)
-    else:
-        try:
-            v = float(text)
-        except (TypeError, ValueError):
-            from ..units import _registry
-            try:
-                v = float(_registry().Quantity(str(text)).to("s").magnitude)
-            except Exception:
-                raise ModelError(f"{where}: cannot read {text!r} as a time (e.g. 0.005 or "
-                                 "'5 ms')") from None
-    if not math.isfinite(v):
-        raise ModelError(f"{where}: {text!r} is not a finite time")
-    return v
+    from ..units import to_si
+    return to_si(text, "time", where)
