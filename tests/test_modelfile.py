@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -105,10 +106,14 @@ def test_fuzz_loader_never_crashes(edits):
                 parent[path[-1]] = junk
         except (KeyError, IndexError, TypeError):
             continue
-    try:
-        from_dict(d, "fuzz.toml")
-    except pf.ModelError as exc:
-        assert str(exc).startswith("fuzz.toml")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", pf.RangeWarning)
+        try:
+            from_dict(d, "fuzz.toml")
+        except pf.ModelError as exc:
+            assert str(exc).startswith("fuzz.toml")
+    for w in caught:      # a value outside its usual range: a warning naming the file
+        assert issubclass(w.category, pf.RangeWarning) and str(w.message).startswith("fuzz.toml")
 
 
 @settings(max_examples=100, deadline=None, derandomize=True)

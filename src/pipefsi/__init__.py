@@ -23,6 +23,7 @@ _LAZY = {
     "mode_shapes": ".analysis", "natural_frequencies": ".analysis",
     "Accumulator": ".elements.point", "Orifice": ".elements.point",
     "ModelError": ".errors", "PipefsiError": ".errors", "SolverError": ".errors",
+    "PipefsiWarning": ".errors", "RangeWarning": ".errors",
     "Fluid": ".materials", "Material": ".materials", "Section": ".materials",
     "Hose": ".model", "Model": ".model", "Node": ".model", "Pipe": ".model",
     "transient": ".timedomain",
@@ -33,7 +34,8 @@ __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
     "natural_frequencies", "mode_shapes", "frequency_response", "is_damped", "transient",
     "sweep", "sensitivities", "calibrate",
-    "PipefsiError", "ModelError", "SolverError", "__version__", "io", "plot",
+    "PipefsiError", "ModelError", "SolverError", "PipefsiWarning", "RangeWarning",
+    "__version__", "io", "plot",
     "studies",
 ]
 
@@ -41,7 +43,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from . import io, plot, studies
     from .analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
     from .elements.point import Accumulator, Orifice
-    from .errors import ModelError, PipefsiError, SolverError
+    from .errors import ModelError, PipefsiError, PipefsiWarning, RangeWarning, SolverError
     from .materials import Fluid, Material, Section
     from .model import Hose, Model, Node, Pipe
     from .studies import calibrate, sensitivities, sweep

@@ -99,8 +99,8 @@ class Material:
         Axial Young's modulus ``E`` (``Ez``) [Pa].
     poisson_ratio : float
         ``nu`` (``nu_z_theta`` for orthotropic walls: hoop strain per axial
-        strain) [-].  Isotropic walls (neither ``shear_modulus`` nor
-        ``hoop_modulus`` given): ``-1 < nu <= 0.5``.  Orthotropic walls:
+        strain) [-].  Isotropic walls (no ``hoop_modulus`` given):
+        ``-1 < nu <= 0.5``.  Orthotropic walls:
         ``nu^2 < E / E_theta`` (positive strain energy), with a
         :class:`~pipefsi.errors.RangeWarning` outside ``(-1, 0.5]``.
     shear_modulus : float, optional

@@ -386,7 +386,8 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 
 def _isotropic(v: Mapping[str, Any]) -> bool:
-    return v.get("hoop_modulus") is None and v.get("shear_modulus") is None
+    """A wall is orthotropic when it states its own hoop modulus."""
+    return v.get("hoop_modulus") is None
 
 
 def _hoop_ratio(v: Mapping[str, Any]) -> float:
@@ -398,18 +399,21 @@ def _hoop_ratio(v: Mapping[str, Any]) -> float:
 RULES: tuple[Rule, ...] = (
     Rule("material", ("poisson_ratio",),
          lambda v: not _isotropic(v) or -1.0 < v["poisson_ratio"] <= 0.5,
-         "-1 < poisson_ratio <= 0.5 for an isotropic wall (no hoop_modulus or shear_modulus)",
-         "an isotropic solid has positive bulk and shear moduli only there; an orthotropic "
-         "(reinforced hose) wall gives its hoop_modulus"),
+         "-1 < poisson_ratio <= 0.5",
+         "an isotropic wall (no hoop_modulus given) has positive bulk "
+         "and shear moduli only there; an orthotropic (reinforced hose) wall gives its "
+         "hoop_modulus"),
     Rule("material", ("poisson_ratio", "youngs_modulus", "hoop_modulus"),
          lambda v: _isotropic(v) or v["poisson_ratio"] ** 2 < _hoop_ratio(v),
-         "poisson_ratio^2 < youngs_modulus / hoop_modulus for an orthotropic wall",
-         "the wall's strain energy must be positive (a positive-definite compliance)"),
+         "poisson_ratio^2 < youngs_modulus / hoop_modulus",
+         "the strain energy of an orthotropic wall must be positive (a positive-definite "
+         "compliance)"),
     Rule("material", ("poisson_ratio",),
          lambda v: _isotropic(v) or -1.0 < v["poisson_ratio"] <= 0.5,
-         "-1 < poisson_ratio <= 0.5, the range of an isotropic solid",
-         "beyond it is possible for a fibre- or wire-reinforced hose wall, rare otherwise: "
-         "check the value", warning=True),
+         "-1 < poisson_ratio <= 0.5",
+         "the range of an isotropic solid; beyond it is possible for a fibre- or "
+         "wire-reinforced (orthotropic) hose wall, rare otherwise: check the value",
+         warning=True),
     Rule("section", ("wall_thickness", "outer_diameter"),
          lambda v: (v["wall_thickness"] is None) != (v["outer_diameter"] is None),
          "exactly one of 'wall_thickness' or 'outer_diameter'",
@@ -419,7 +423,7 @@ RULES: tuple[Rule, ...] = (
          "outer_diameter > inner_diameter", "the wall has a thickness"),
     Rule("section", ("wall_thickness", "inner_diameter", "wall"),
          lambda v: v["wall"] != "thin" or _thickness(v) <= 0.05 * v["inner_diameter"],
-         "wall_thickness <= 0.1 x inner radius for wall = \"thin\"",
+         "wall_thickness <= 0.1 x inner radius (wall = \"thin\")",
          "the thin-wall formulas err by about e/Ri, over 10 % here; use wall = \"thick\" "
          "(Lamé)", warning=True),
     Rule("section", ("wall_thickness", "inner_diameter"),
@@ -697,7 +701,7 @@ def _allowed_text(p: Parameter) -> str:
         out.append(f"warning outside `{p.usual.text(p.key)}`: {p.usual.reason}")
     for r in rules(p.owner):
         if r.keys[0] == p.key:
-            out.append(("warning outside " if r.warning else "") + f"{r.text}: {r.reason}")
+            out.append(("warning outside " if r.warning else "") + f"`{r.text}`: {r.reason}")
     return "; ".join(out) or "–"
 
 
