@@ -5,7 +5,7 @@ The seed (Zhao, Zhang & Ji 2016, Table 2) measured 37, 95, 132, 164, 254,
 (examples/system1.toml states what is assumed).  Here the two least known
 quantities -- the hose length and the rubber's Young's modulus -- and the
 length of the last steel span (clamp C2 to the accumulator) are fitted to the measured frequencies with
-``pipefsi.calibrate`` (least squares, analytic sensitivities, modes followed
+``pipefsi.calibrate`` (least squares, adjoint-perturbation sensitivities, modes followed
 by MAC).  Each measured frequency is identified with the nearest distinct
 frequency of the starting model.
 

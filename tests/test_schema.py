@@ -231,13 +231,15 @@ def test_accumulator_precharge_against_mean_pressure():
 
 def test_wall_thickness_against_radius():
     steel = _steel(poisson_ratio=0.3)
-    with pytest.warns(pf.RangeWarning, match=r"wall_thickness <= 0\.1 x inner radius.*thin"):
-        pf.Section(0.02, steel, wall_thickness=0.0015, wall="thin")     # e/Ri = 0.15
+    with pytest.warns(pf.RangeWarning, match=r"wall_thickness < outer_diameter / 6 .*thin.*"
+                                             r"ASME B31\.3"):
+        pf.Section(0.02, steel, wall_thickness=0.006, wall="thin")      # Do/6 = 5.3 mm
     with pytest.warns(pf.RangeWarning, match="shell"):
         pf.Section(1.0, steel, wall_thickness=0.002)                   # e/Ri = 0.004
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        pf.Section(0.02, steel, wall_thickness=0.0015)                  # thick formulas: fine
+        pf.Section(0.02, steel, wall_thickness=0.006)                   # thick formulas: fine
+        pf.Section(0.0165, steel, wall_thickness=0.0012, wall="thin")   # the seed pipe
         pf.Section(0.7983, steel, wall_thickness=0.008, wall="thin")    # Delft: e/Ri = 0.02
 
 

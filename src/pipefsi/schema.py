@@ -422,10 +422,12 @@ RULES: tuple[Rule, ...] = (
          lambda v: v["outer_diameter"] is None or v["outer_diameter"] > v["inner_diameter"],
          "outer_diameter > inner_diameter", "the wall has a thickness"),
     Rule("section", ("wall_thickness", "inner_diameter", "wall"),
-         lambda v: v["wall"] != "thin" or _thickness(v) <= 0.05 * v["inner_diameter"],
-         "wall_thickness <= 0.1 x inner radius (wall = \"thin\")",
-         "the thin-wall formulas err by about e/Ri, over 10 % here; use wall = \"thick\" "
-         "(Lamé)", warning=True),
+         lambda v: v["wall"] != "thin" or 6 * _thickness(v) < v["inner_diameter"] + 2 * _thickness(v),
+         "wall_thickness < outer_diameter / 6 (wall = \"thin\")",
+         "the limit of thin-wall pressure formulas (ASME B31.3, 304.1.2); beyond it "
+         "(e/Ri > 0.5) the thin-wall hoop compliance is far from Lamé's: use "
+         "wall = \"thick\"",
+         warning=True),
     Rule("section", ("wall_thickness", "inner_diameter"),
          lambda v: _thickness(v) >= 0.0025 * v["inner_diameter"],
          "wall_thickness >= 0.005 x inner radius",

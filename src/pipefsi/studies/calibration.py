@@ -3,8 +3,9 @@
 Least squares on the relative frequency errors
 ``r_i = (f_model,i - f_measured,i) / f_measured,i`` with
 :func:`scipy.optimize.least_squares` (trust-region reflective, bounds), the
-Jacobian from the analytic sensitivities
-(:func:`~pipefsi.studies.sensitivity.sensitivities`), parameters scaled to
+Jacobian from the first-order perturbation sensitivities
+(:func:`~pipefsi.studies.sensitivity.sensitivities`: adjoint, with a
+finite-difference stencil for the matrix derivative), parameters scaled to
 ``[0, 1]`` on their bounds.
 
 Each measured frequency belongs to a mode of the starting model: the one
