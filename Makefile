@@ -34,10 +34,10 @@ bench: $(STAMP)
 DEMO := results/demo
 demo: $(STAMP)
 	mkdir -p $(DEMO)
-	$(VENV)/bin/pipefsi modes examples/system1.toml --fmax 300 --force \
+	$(VENV)/bin/pipefsi modes examples/system1.toml --fmax 300 --overwrite \
 	    -o $(DEMO)/modes.csv --plot $(DEMO)/modes.png
 	$(VENV)/bin/pipefsi frf examples/system1.toml --excite C2:fx --respond ACC:p \
-	    --respond H1:ux --fmin 1 --fmax 300 --points 1500 --force \
+	    --respond H1:ux --fmin 1 --fmax 300 --points 1500 --overwrite \
 	    -o $(DEMO)/frf.nc --plot $(DEMO)/frf.png > /dev/null
 	cd examples && ../$(PY) system1.py ../$(DEMO)
 	@echo "pipefsi demo: results and plots are in $(CURDIR)/$(DEMO)/"

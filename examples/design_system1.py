@@ -64,7 +64,7 @@ def main(outdir: Path) -> int:
     hose = np.linspace(*HOSE, 6)
     clamp = np.linspace(*CLAMP, 6)
     ds = pf.sweep(model, {"hose_length": hose, "clamp_position": clamp}, f_max=F_MAX,
-                  max_damping_ratio=0.3, variant=variant, mac_points=0)
+                  max_damping_ratio=0.3, variant=variant, points_per_element=0)
     M = np.array([[margin(ds.frequency.values[i, j]) for j in range(clamp.size)]
                   for i in range(hose.size)])
     print(f"grid of {M.size} variants in {time.perf_counter() - t0:.0f} s; margin [Hz]:")

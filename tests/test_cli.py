@@ -83,10 +83,13 @@ def test_outputs_and_no_overwrite(tmp_path, capsys, suffix):
         assert ds.frequency.attrs["units"] == "Hz"
     before = out.read_bytes()
     rc, _, err = _run(capsys, *args)
-    assert rc == 2 and "exists" in err and "--force" in err and err.count("\n") == 1
+    assert rc == 2 and "exists" in err and "--overwrite" in err and err.count("\n") == 1
     assert out.read_bytes() == before
-    rc, _, _ = _run(capsys, *args, "--force")
-    assert rc == 0
+    rc, _, err = _run(capsys, *args, "--overwrite")
+    assert rc == 0 and err == ""
+    # the old spelling still works, with one warning line (a deprecated alias)
+    rc, _, err = _run(capsys, *args, "--force")
+    assert rc == 0 and err == "pipefsi: warning: --force is deprecated; use --overwrite\n"
 
 
 def test_modes_outputs_roundtrip(tmp_path, capsys):

@@ -18,8 +18,8 @@ import pipefsi as pf
 from pipefsi import schema
 from pipefsi.cli import main
 from pipefsi.io import dumps, from_dict, load, loads, to_dict
-from pipefsi.studies.params import current_value, parse_values, path_kind
-from pipefsi.units import KINDS, si_unit, to_si
+from pipefsi.studies.params import current_value, parse_values, path_kind, path_unit_kind
+from pipefsi.units import UNIT_KINDS, si_unit, to_si
 
 ROOT = Path(__file__).resolve().parents[1]
 EX = ROOT / "examples"
@@ -41,11 +41,11 @@ def test_every_parameter_is_complete():
     for p in schema.PARAMETERS:
         assert p.owner in schema.OWNERS, p
         assert p.doc, p
-        kinds = p.dof_kinds or ((p.kind,) if p.kind else ())
+        kinds = p.dof_unit_kinds or ((p.unit_kind,) if p.unit_kind else ())
         for k in kinds:
-            assert k in KINDS, (p.key, k)
+            assert k in UNIT_KINDS, (p.key, k)
         if p.form == "number":     # a range: its own bound or a rule that starts with it
-            assert p.kind is not None, p.key
+            assert p.unit_kind is not None, p.key
             assert (p.bound is not None and p.bound.reason) or any(
                 r.keys[0] == p.key and not r.warning for r in schema.rules(p.owner)), p.key
         for b in (p.bound, p.usual):
@@ -110,7 +110,7 @@ def test_every_variable_parameter_round_trips_through_path_file_and_units():
     for model in _models():
         for path, v in _variable_values(model):
             t = schema.resolve(path)
-            assert path_kind(path) == t.kind
+            assert path_unit_kind(path) == t.unit_kind
             new = v * 1.01 if v else 0.5
             p = t.parameter
             if p.bound is not None and not p.bound.contains(new):
@@ -129,9 +129,9 @@ def test_every_variable_parameter_round_trips_through_path_file_and_units():
             m3 = loads(dumps(m2), "round trip")
             assert to_dict(m3) == to_dict(m2), path
             assert current_value(m3, path) == pytest.approx(new, rel=1e-12), path
-            unit = si_unit(t.kind)
+            unit = si_unit(t.unit_kind)
             text = f"{new!r} {unit}" if unit != "1" else repr(new)
-            assert parse_values(text, t.kind)[0] == pytest.approx(new, rel=1e-12), (path, text)
+            assert parse_values(text, t.unit_kind)[0] == pytest.approx(new, rel=1e-12), (path, text)
             n_checked += 1
     assert n_checked > 40     # every owner contributes (the count guards the loop itself)
 
@@ -275,7 +275,7 @@ def test_range_warning_from_a_file_is_one_line_and_runs_on(tmp_path, capsys):
 def test_one_unit_table_and_one_parser():
     """The SI units of results come from units.KINDS; numbers in strings are SI."""
     from pipefsi.studies.params import SI_UNITS
-    assert SI_UNITS == {k: v.label for k, v in KINDS.items()}
+    assert SI_UNITS == {k: v.label for k, v in UNIT_KINDS.items()}
     assert to_si("300", "frequency", "x") == 300.0
     assert to_si(" 1e3 ", "frequency", "x") == 1000.0
     assert to_si("5 ms", "time", "x") == pytest.approx(0.005, rel=1e-15)
@@ -293,3 +293,13 @@ def test_deprecated_element_kind_still_works():
             assert el.kind == el.element_type
     assert {e.element_type for e in m.elements} == {"pipe", "orifice"}
     assert from_dict(to_dict(m)).elements[0].element_type == m.elements[0].element_type
+
+
+def test_deprecated_names_still_work():
+    """Renamed API names keep working with a DeprecationWarning (docs/develop.md, "Naming")."""
+    with pytest.warns(DeprecationWarning, match="path_unit_kind"):
+        assert path_kind("fluid.density") == "density"
+    with pytest.warns(DeprecationWarning, match="'kind' is deprecated; use 'unit_kind'"):
+        assert parse_values("1 mm,2 mm", kind="length").tolist() == [0.001, 0.002]
+    with pytest.raises(TypeError, match="both"):
+        parse_values("1", kind="length", unit_kind="length")

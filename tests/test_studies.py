@@ -19,7 +19,7 @@ import pipefsi as pf
 from pipefsi.cli import main
 from pipefsi.errors import ModelError
 from pipefsi.studies import (add_tracks, calibrate, frf_peaks, latin_hypercube_points, mac,
-                             parse_values, path_kind, random_points, sensitivities, sweep)
+                             parse_values, path_unit_kind, random_points, sensitivities, sweep)
 from pipefsi.studies import runner as sweep_mod
 
 DATA = Path(__file__).parent / "data"
@@ -46,19 +46,19 @@ def test_parse_values_ranges_lists_and_units():
             parse_values(bad, "length", "test")
 
 
-def test_path_kinds():
-    assert path_kind("materials.steel.youngs_modulus") == "pressure"
-    assert path_kind("sections.tube.wall_thickness") == "length"
-    assert path_kind("elements.H.length") == "length"
-    assert path_kind("elements.V1.resistance") == "resistance"
-    assert path_kind("nodes.N4.springs.uy") == "stiffness"
-    assert path_kind("nodes.N4.springs.rx") == "rotational_stiffness"
-    assert path_kind("nodes.N4.dampers.uz") == "damping"
-    assert path_kind("nodes.ACC.accumulator.mean_pressure") == "pressure"
-    assert path_kind("fluid.bulk_modulus") == "pressure"
+def test_path_unit_kinds():
+    assert path_unit_kind("materials.steel.youngs_modulus") == "pressure"
+    assert path_unit_kind("sections.tube.wall_thickness") == "length"
+    assert path_unit_kind("elements.H.length") == "length"
+    assert path_unit_kind("elements.V1.resistance") == "resistance"
+    assert path_unit_kind("nodes.N4.springs.uy") == "stiffness"
+    assert path_unit_kind("nodes.N4.springs.rx") == "rotational_stiffness"
+    assert path_unit_kind("nodes.N4.dampers.uz") == "damping"
+    assert path_unit_kind("nodes.ACC.accumulator.mean_pressure") == "pressure"
+    assert path_unit_kind("fluid.bulk_modulus") == "pressure"
     for bad in ("materials.steel.name", "nodes.A.position", "foo.bar", "sections.tube"):
         with pytest.raises(ModelError, match="parameter"):
-            path_kind(bad)
+            path_unit_kind(bad)
 
 
 def test_samples_seeded_and_stratified():
@@ -128,7 +128,7 @@ def test_mac_definition():
 def test_two_parameter_grid_and_lhs_sample(column):
     ds = sweep(column, {"sections.tube.wave_speed": [900.0, 1200.0],
                         "elements.P2.length": "0.6 m:0.8 m:2"}, f_max=F_MAX, workers=1,
-               track_modes=False, mac_points=0)
+               track_modes=False, points_per_element=0)
     assert ds["frequency"].dims == ("sections.tube.wave_speed", "elements.P2.length", "mode")
     for i, ci in enumerate([900.0, 1200.0]):
         for j, l2 in enumerate([0.6, 0.8]):
@@ -138,7 +138,7 @@ def test_two_parameter_grid_and_lhs_sample(column):
             expect = np.arange(1, 10) * ci / (2 * Lt)
             np.testing.assert_allclose(liq, expect[expect <= F_MAX], rtol=RTOL_EIG)
     s = sweep(column, {"sections.tube.wave_speed": (900.0, 1200.0)}, sampling="lhs", n=3,
-              seed=5, f_max=F_MAX, workers=1, mac_points=0)
+              seed=5, f_max=F_MAX, workers=1, points_per_element=0)
     assert s["frequency"].dims == ("point", "mode")
     for i, ci in enumerate(s["sections.tube.wave_speed"].values):
         liq = s["frequency"].values[i][s["kind"].values[i] == "liquid"]

@@ -496,7 +496,7 @@ def test_cli_outputs_plot_and_no_overwrite(tmp_path, capsys, suffix):
         assert head.startswith("time_s,excitation [m^3/s],B:p [Pa]")
     rc, _, err = _run(capsys, *args)
     assert rc == 2 and "exists" in err and err.count("\n") == 1
-    rc, _, err = _run(capsys, *args, "--force")
+    rc, _, err = _run(capsys, *args, "--overwrite")
     assert rc == 0, err
 
 

@@ -16,7 +16,8 @@ from .errors import ModelError, SolverError
 from .model import Model, Pipe
 from .modal import ENERGY_KINDS, MODE_KIND_NAMES, interpolate, kinetic_energies
 from .quantities import evaluate, quantity_units
-from .results import frf_dataset, modes_dataset, shapes_dataset
+from ._deprecation import renamed
+from .results import ModesInfo, frf_dataset, modes_dataset, modes_info, shapes_dataset
 from .solve.eigen import damped_by_continuation, eigenvalues_in_band, undamped_eigenvalues
 from .solve.frf import iter_states
 from .solve.nodal import NodalSystem, parse_location
@@ -25,7 +26,8 @@ from .variants import damping_scaled
 if TYPE_CHECKING:  # pragma: no cover
     import xarray as xr
 
-__all__ = ["natural_frequencies", "mode_shapes", "frequency_response", "is_damped"]
+__all__ = ["natural_frequencies", "mode_shapes", "frequency_response", "is_damped",
+           "modal_system", "eigenspaces"]
 
 _EXCITE_UNITS = {"fx": "N", "fy": "N", "fz": "N", "mx": "N m", "my": "N m", "mz": "N m",
                  "q": "m^3/s", "p": "Pa"}
@@ -36,6 +38,14 @@ def is_damped(model: Model) -> bool:
 
     Dampers, accumulator neck resistance, orifice resistance, wall loss
     factors and liquid wall friction dissipate.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    bool
     """
     if model.fluid.has_friction or model.fluid.loss_factor > 0:
         return True
@@ -58,6 +68,36 @@ def _system_for(model: Model, omega_max: float, damped: bool, max_damping_ratio:
     # contour cells reach |omega| up to about 1.2 omega_max (+ their height)
     reach = omega_max * (1.3 + (math.tan(math.asin(min(max_damping_ratio, 0.99))) if damped else 0.1))
     return NodalSystem(model, reach, interior=interior)
+
+
+def modal_system(model: Model, modes: xr.Dataset) -> NodalSystem:
+    """The global system the modes of ``modes`` were computed on.
+
+    Built from the dataset's :class:`~pipefsi.results.ModesInfo` (the band,
+    damped or not, the damping limit), the results contract shared by
+    :func:`mode_shapes`, :func:`~pipefsi.studies.sensitivities` and the
+    sweeps: no attribute is guessed.
+
+    Parameters
+    ----------
+    model : Model
+        The model the modes were computed for.
+    modes : xarray.Dataset
+        Result of :func:`natural_frequencies` (or a selection of its modes).
+
+    Returns
+    -------
+    NodalSystem
+
+    Raises
+    ------
+    ModelError
+        ``modes`` is not a result of :func:`natural_frequencies`.
+    """
+    info = modes_info(modes)
+    omega = np.asarray(modes["omega"].values, dtype=complex).reshape(-1)
+    f_top = max(info.f_max_hz, float(np.max(np.abs(omega), initial=0.0)) / (2 * math.pi))
+    return _system_for(model, 2 * math.pi * f_top, info.damped, info.max_damping_ratio)
 
 
 def _solve_modes(model: Model, omega_lo: float, omega_hi: float, damped: bool,
@@ -176,24 +216,42 @@ def natural_frequencies(model: Model, f_max: float, f_min: float = 0.0, *,
     names = [nd.name for nd in model.nodes]
     node_states = np.stack([states[:, system.node_ends[nm][0][0], :] for nm in names], axis=1) \
         if states.shape[0] else np.zeros((0, len(names), 14), complex)
+    info = ModesInfo(model=model.name, f_min_hz=f_min, f_max_hz=f_max, damped=damped,
+                     max_damping_ratio=float(max_damping_ratio))
     return modes_dataset(
         omega=res.omega, residual=res.residual, cluster=res.cluster, energy=ke_true,
         energy_kinds=ENERGY_KINDS, kinds=kinds, node_names=names, node_states=node_states,
-        attrs={"model": model.name, "f_min_hz": f_min, "f_max_hz": f_max,
-               "damped": int(damped), "max_damping_ratio": max_damping_ratio,
-               "n_factorisations": res.n_factorisations,
+        info=info,
+        attrs={"n_factorisations": res.n_factorisations,
                "cell_counts": "; ".join(f"[{a / (2 * math.pi):.6g}, {b / (2 * math.pi):.6g}) Hz: {k}"
                                         for a, b, k in res.counts)})
 
 
-def _eigenspaces(system: NodalSystem, omega: np.ndarray, multiplet: np.ndarray, damped: bool):
+def eigenspaces(system: NodalSystem, omega: np.ndarray, multiplet: np.ndarray, damped: bool):
     """Bases of the eigenspaces of G at known eigenvalues, per multiplet.
 
     Beyn's method on a tiny circle (radius 1e-6 |omega|) around each
     multiplet gives a basis of the whole eigenspace (also when only some of
     its modes were selected) with error ``(r / d)^n``, ``d`` the distance to
     the next eigenvalue; inverse iteration at the eigenvalue cleans it.
-    Yields ``(eigenvalue, indices into omega, basis (size, k))``.
+
+    Parameters
+    ----------
+    system : NodalSystem
+        From :func:`modal_system`.
+    omega : (n,) complex ndarray
+        The eigenvalues [rad/s] (``modes.omega``).
+    multiplet : (n,) int ndarray
+        Their eigenspace index (``modes.multiplet``).
+    damped : bool
+        Whether the model is damped (``modes_info(modes).damped``).
+
+    Yields
+    ------
+    eigenvalue : complex
+    index : ndarray of int
+        The modes (indices into ``omega``) of the multiplet.
+    basis : (system size, k) complex ndarray
     """
     from .solve.eigen import _circle, _polish_vectors, _Sampler
     s = _Sampler(system, real=not damped, rng=np.random.default_rng(1))
@@ -221,7 +279,8 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
     modes : xarray.Dataset
         Result of :func:`natural_frequencies` (or a selection of its modes).
     points_per_element : int, optional
-        Evenly spaced stations per pipe or hose, ends included.
+        Evenly spaced stations per pipe or hose, ends included (default 20,
+        enough for smooth plots; the MAC vectors of the studies use 3).
     points : sequence of (element, distance [m]), optional
         Stations to use instead.
 
@@ -237,11 +296,8 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
     omega = np.asarray(modes["omega"].values, dtype=complex).reshape(-1)
     if omega.size == 0:
         raise ModelError("mode_shapes: no modes given")
-    f_max = float(np.max(np.abs(omega))) / (2 * math.pi)
-    damped = bool(modes.attrs.get("damped", is_damped(model)))
-    mdr = float(modes.attrs.get("max_damping_ratio", 0.5))
-    system = _system_for(model, 2 * math.pi * max(f_max, float(modes.attrs.get("f_max_hz", f_max))),
-                         damped, mdr)
+    system = modal_system(model, modes)
+    damped = modes_info(modes).damped
     mult = np.asarray(modes["multiplet"].values).reshape(-1)
     # the eigenspace of each multiplet, then the combination of its basis that
     # reproduces the stored node states (same normalisation and phase; for a
@@ -249,7 +305,7 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
     ref = np.asarray(modes["node_state"].values).reshape(omega.size, -1, 14)
     names = [nd.name for nd in model.nodes]
     states = np.zeros((omega.size, system.n_stations, 14), dtype=complex)
-    for lam, idx, X in _eigenspaces(system, omega, mult, damped):
+    for lam, idx, X in eigenspaces(system, omega, mult, damped):
         basis = system.station_states(X.T, np.full(X.shape[1], lam))   # (k, n_st, 14)
         A = np.stack([basis[:, system.node_ends[nm][0][0], :] for nm in names], axis=1)
         A = A.reshape(basis.shape[0], -1).T                       # (dofs, k)
@@ -287,6 +343,15 @@ def excitation_and_responses(excite: str, respond: str | Sequence[str], what: st
     """Check an excitation ``NODE:DOF`` and response locations (shared by the
     frequency- and time-domain analyses).
 
+    Parameters
+    ----------
+    excite : str
+        ``NODE:DOF``.
+    respond : str or sequence of str
+        Response locations.
+    what : str
+        The analysis, for messages.
+
     Returns
     -------
     responses : list of str
@@ -318,7 +383,8 @@ def _response_elements(model: Model, responses: Sequence[str]) -> set[str]:
     return out
 
 
-def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: str,
+@renamed(f="frequencies")
+def frequency_response(model: Model, frequencies: np.ndarray | Sequence[float], excite: str,
                        respond: str | Sequence[str], *,
                        progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
     """Steady-state response to a unit harmonic excitation.
@@ -326,8 +392,9 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
     Parameters
     ----------
     model : Model
-    f : (n,) array
-        Frequencies [Hz] (> 0 for a flow excitation).
+    frequencies : (n,) array
+        Frequencies [Hz] (> 0 for a flow excitation).  The old keyword
+        ``f=`` still works, with a ``DeprecationWarning``.
     excite : str
         ``NODE:DOF``: ``fx fy fz`` (unit force, N), ``mx my mz`` (unit moment,
         N m), ``q`` (unit volume flow injected into the line, m^3/s) or ``p``
@@ -346,9 +413,10 @@ def frequency_response(model: Model, f: np.ndarray | Sequence[float], excite: st
         One complex variable per response location on dimension
         ``frequency`` [Hz], with units "response unit per excitation unit".
     """
-    f = np.atleast_1d(np.asarray(f, dtype=float))
+    f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
-        raise ModelError("frequency_response: f must be a non-empty 1-D array of frequencies >= 0 Hz")
+        raise ModelError("frequency_response: frequencies must be a non-empty 1-D array of "
+                         "frequencies >= 0 Hz")
     responses, units, dof = excitation_and_responses(excite, respond, "frequency_response")
     omega = 2 * np.pi * f
     system = NodalSystem(model, float(omega.max()) if omega.size else 1.0, stations="ends")

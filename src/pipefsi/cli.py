@@ -42,6 +42,50 @@ def _freq(text: str, what: str) -> float:
     return to_si(text, "frequency", f"command line: {what}")
 
 
+class _OldSpelling(argparse.Action):
+    """A deprecated spelling of an option: it works, with one warning line."""
+
+    def __init__(self, option_strings, dest, new: str = "", **kwargs) -> None:
+        self.new = new
+        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"pipefsi: warning: {option_string} is deprecated; use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, True if self.nargs == 0 else values)
+
+
+def add_overwrite_option(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--overwrite`` (``overwrite`` of the API; ``--force`` still works, deprecated).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The (sub)command.
+    help : str
+        Its help text.
+    """
+    parser.add_argument("--overwrite", action="store_true", help=help)
+    parser.add_argument("--force", action=_OldSpelling, dest="overwrite", nargs=0,
+                        new="--overwrite")
+
+
+def add_damping_option(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--max-damping-ratio`` (``max_damping_ratio`` of the API; ``--max-damping``
+    still works, deprecated).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The (sub)command.
+    help : str
+        Its help text.
+    """
+    parser.add_argument("--max-damping-ratio", type=float, default=0.5, metavar="RATIO",
+                        help=help)
+    parser.add_argument("--max-damping", action=_OldSpelling, dest="max_damping_ratio",
+                        type=float, new="--max-damping-ratio")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="pipefsi", description="Vibration of liquid-filled piping networks with "
                 "full fluid-structure interaction.", epilog=EPILOG,
@@ -55,8 +99,7 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("model")
     m.add_argument("--fmax", required=True, help="upper frequency, Hz (or with unit)")
     m.add_argument("--fmin", default="0", help="lower frequency, Hz (default 0)")
-    m.add_argument("--max-damping", type=float, default=0.5,
-                   help="largest damping ratio searched for (damped models; default 0.5)")
+    add_damping_option(m, "largest damping ratio searched for (damped models; default 0.5)")
     f = sub.add_parser("frf", help="frequency response to a unit harmonic excitation")
     f.add_argument("model")
     f.add_argument("--excite", required=True, metavar="NODE:DOF",
@@ -70,7 +113,7 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
         s.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
         s.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
-        s.add_argument("--force", action="store_true", help="overwrite existing output files")
+        add_overwrite_option(s, "replace existing output files")
     for module in dict.fromkeys(_PLUGINS.values()):   # each module once, in order
         importlib.import_module(module).add_parser(sub)
     return p
@@ -95,8 +138,8 @@ def _plugin(command: str):
 def _check_outputs(args) -> None:
     for attr in ("output", "plot"):
         path = getattr(args, attr, None)
-        if path and Path(path).exists() and not args.force:
-            raise ModelError(f"{path}: exists; not overwritten (use --force)")
+        if path and Path(path).exists() and not args.overwrite:
+            raise ModelError(f"{path}: exists; not overwritten (use --overwrite)")
     if getattr(args, "output", None) and Path(args.output).suffix not in (".csv", ".json", ".nc"):
         raise ModelError(f"{args.output}: unknown result format; use .csv, .json or .nc")
     if getattr(args, "plot", None) and Path(args.plot).suffix not in (".png", ".pdf", ".svg"):
@@ -151,7 +194,7 @@ def _cmd_modes(args) -> int:
     _check_outputs(args)
     model = load(args.model)
     bar = DelayedProgress("natural frequencies") if sys.stderr.isatty() else None
-    ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping,
+    ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping_ratio,
                              progress=bar)
     if bar is not None:
         bar.close()
@@ -269,7 +312,7 @@ def _progress(done: int, total: int) -> None:
 def _save(args, ds, csv_table) -> None:
     if args.output:
         from .io.results import save_dataset
-        save_dataset(ds, args.output, overwrite=args.force, csv_table=csv_table)
+        save_dataset(ds, args.output, overwrite=args.overwrite, csv_table=csv_table)
 
 
 @contextlib.contextmanager

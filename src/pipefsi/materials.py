@@ -147,6 +147,17 @@ def cowper_shear_coefficient(inner_radius: float, outer_radius: float, nu: float
 
     ``kappa = 6(1+nu)(1+m^2)^2 / ((7+6nu)(1+m^2)^2 + (20+12nu) m^2)``, ``m = Ri/Ro``
     (Cowper 1966; docs/theory.md#field-equations).
+
+    Parameters
+    ----------
+    inner_radius, outer_radius : float
+        ``Ri``, ``Ro`` [m].
+    nu : float
+        Poisson's ratio.
+
+    Returns
+    -------
+    float
     """
     m2 = (inner_radius / outer_radius) ** 2
     return 6 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
@@ -242,16 +253,41 @@ class Section:
                                         self.material.poisson_ratio)
 
     def line_mass(self, fluid: Fluid) -> float:
-        """``m = rho_t At + rho_f Af`` [kg/m]."""
+        """``m = rho_t At + rho_f Af`` [kg/m].
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid inside.
+
+        Returns
+        -------
+        float
+        """
         return self.material.density * self.wall_area + fluid.density * self.fluid_area
 
     def line_rotary_inertia(self, fluid: Fluid) -> float:
-        """``r = rho_t It + rho_f If`` [kg m]."""
+        """``r = rho_t It + rho_f If`` [kg m].
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid inside.
+
+        Returns
+        -------
+        float
+        """
         return self.material.density * self.wall_inertia + fluid.density * self.fluid_inertia
 
     # axial (4-equation) coefficients --------------------------------------
     def axial_coefficients(self, fluid: Fluid) -> tuple[float, complex, complex, complex]:
         """Coefficients of the axial block (docs/theory.md#field-equations).
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid inside.
 
         Returns
         -------

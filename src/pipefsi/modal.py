@@ -33,9 +33,15 @@ def interpolate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, elem
 
     Parameters
     ----------
-    states : (n, n_stations, 14)
-    omega : (n,)
-    s : (k,) distances from the element's start node [m]
+    system : NodalSystem
+    states : (n, n_stations, 14) complex ndarray
+        Station states.
+    omega : (n,) complex ndarray
+        Angular frequency of each state set [rad/s].
+    element : str
+        Element name.
+    s : (k,) ndarray
+        Distances from the element's start node [m].
 
     Returns
     -------
@@ -65,11 +71,22 @@ def interpolate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, elem
 def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Time-averaged kinetic energy of each mode by category.
 
-    Returns ``(n, len(ENERGY_KINDS))`` values of ``(1/4) omega^2 int rho |u|^2``
-    with ``|omega|`` in place of ``omega``: axial wall ``rho_t At uz^2``, axial
-    liquid ``rho_f Af w^2`` (``w = uz + zeta/Af``), bending ``m |u_perp|^2 +
-    r |theta_perp|^2``, torsion ``rho_t J theta_z^2`` (local frame), and lumped
-    masses, rotary inertias and accumulator neck liquid.
+    Parameters
+    ----------
+    system : NodalSystem
+    states : (n, n_stations, 14) complex ndarray
+        Station states of each mode.
+    omega : (n,) complex ndarray
+        Eigenfrequencies [rad/s].
+
+    Returns
+    -------
+    (n, len(ENERGY_KINDS)) ndarray
+        Values of ``(1/4) omega^2 int rho |u|^2`` with ``|omega|`` in place
+        of ``omega``: axial wall ``rho_t At uz^2``, axial liquid
+        ``rho_f Af w^2`` (``w = uz + zeta/Af``), bending ``m |u_perp|^2 +
+        r |theta_perp|^2``, torsion ``rho_t J theta_z^2`` (local frame), and
+        lumped masses, rotary inertias and accumulator neck liquid.
     """
     n = states.shape[0]
     E = np.zeros((n, len(ENERGY_KINDS)))

@@ -173,9 +173,16 @@ class Pipe:
 class Hose(Pipe):
     """Straight hose: a pipe whose wall is orthotropic, soft and lossy.
 
-    Same field equations as :class:`Pipe` (docs/theory.md#field-equations): the section's
-    material carries the axial modulus, the hoop modulus, the shear modulus
-    and the loss factor; a measured wave speed may be given on the section.
+    Same field equations as :class:`Pipe` (docs/theory.md#field-equations): the section's material carries the axial modulus, the hoop
+    modulus, the shear modulus and the loss factor; a measured wave speed
+    may be given on the section.
+
+    Parameters
+    ----------
+    name : str
+    start, end : str
+        Node names; the local axis ``ez`` runs from ``start`` to ``end``.
+    section : Section
     """
 
     element_type: str = field(default="hose", init=False)
@@ -248,14 +255,42 @@ class Model:
         return tuple(self._elements.values())
 
     def node(self, name: str) -> Node:
-        """The node called ``name`` (``ModelError`` if there is none)."""
+        """The node called ``name``.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        Node
+
+        Raises
+        ------
+        ModelError
+            There is none; the message lists the nodes.
+        """
         try:
             return self._nodes[name]
         except KeyError:
             raise ModelError(f"unknown node {name!r}; nodes are: {', '.join(self._nodes)}") from None
 
     def element(self, name: str) -> Element:
-        """The element called ``name`` (``ModelError`` if there is none)."""
+        """The element called ``name``.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        Pipe, Hose or Orifice
+
+        Raises
+        ------
+        ModelError
+            There is none; the message lists the elements.
+        """
         try:
             return self._elements[name]
         except KeyError:
@@ -263,22 +298,59 @@ class Model:
                              f"{', '.join(self._elements)}") from None
 
     def position(self, node: str) -> np.ndarray:
-        """Global position of ``node`` [m], shape ``(3,)``."""
+        """Global position of ``node`` [m].
+
+        Parameters
+        ----------
+        node : str
+
+        Returns
+        -------
+        (3,) ndarray
+        """
         return np.array(self.node(node).position)
 
     def length(self, element: str) -> float:
-        """Length of ``element`` [m] (0 for an orifice)."""
+        """Length of ``element`` [m] (0 for an orifice).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
         el = self.element(element)
         return float(np.linalg.norm(self.position(el.end) - self.position(el.start)))
 
     def axis(self, element: str) -> np.ndarray:
-        """Unit axis of a pipe or hose, from start to end node."""
+        """Unit axis of a pipe or hose, from start to end node.
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        (3,) ndarray
+        """
         el = self.element(element)
         d = self.position(el.end) - self.position(el.start)
         return d / np.linalg.norm(d)
 
     def ends(self, node: str) -> list[tuple[str, int]]:
-        """Element ends at ``node``: ``(element name, +1 start / -1 end)``."""
+        """Element ends at ``node``.
+
+        Parameters
+        ----------
+        node : str
+
+        Returns
+        -------
+        list of (str, int)
+            ``(element name, +1 at its start / -1 at its end)``.
+        """
         out = []
         for el in self._elements.values():
             if el.start == node:
@@ -299,7 +371,20 @@ class Model:
     # -------------------------------------------------------------- variants
     def with_changes(self, *, fluid: Fluid | None = None, nodes: Iterable[Node] | None = None,
                      elements: Iterable[Element] | None = None, name: str | None = None) -> "Model":
-        """A new model with some parts replaced (validated again)."""
+        """A new model with some parts replaced (validated again).
+
+        Parameters
+        ----------
+        fluid : Fluid, optional
+        nodes : iterable of Node, optional
+        elements : iterable of Pipe, Hose or Orifice, optional
+        name : str, optional
+            Each replaces the model's own when given.
+
+        Returns
+        -------
+        Model
+        """
         return Model(fluid if fluid is not None else self._fluid,
                      nodes if nodes is not None else self.nodes,
                      elements if elements is not None else self.elements,
@@ -308,11 +393,28 @@ class Model:
     def replace(self, path: str, value: object) -> "Model":
         """A variant with one value changed, by dotted path.
 
-        Paths: ``fluid.KEY``, ``nodes.NAME.KEY`` (``mass``, ``springs.uy``,
-        ``dampers.uy``, ``position``, ``accumulator.KEY``), ``elements.NAME.KEY``
-        (``resistance``, ``inertance``; ``length`` moves the nodes beyond the
-        element along its axis), ``sections.NAME.KEY``, ``materials.NAME.KEY``.
-        Values are SI.
+        Parameters
+        ----------
+        path : str
+            ``fluid.KEY``, ``materials.NAME.KEY``, ``sections.NAME.KEY``,
+            ``nodes.NAME.KEY`` (``mass``), ``nodes.NAME.springs.DOF``,
+            ``nodes.NAME.dampers.DOF``, ``nodes.NAME.accumulator.KEY``,
+            ``elements.NAME.KEY`` (``resistance``, ...; the derived ``length``
+            moves the nodes beyond the element along its axis).  The keys
+            are those of the parameter schema (:mod:`pipefsi.schema`,
+            docs/model-format.md).
+        value : float
+            The new value, SI.
+
+        Returns
+        -------
+        Model
+
+        Raises
+        ------
+        ModelError
+            An unknown path, item or key, or a value outside its range
+            (naming the range and the reason).
         """
         from .variants import replace_path  # local import: variants builds on Model
         return replace_path(self, path, value)

@@ -59,7 +59,17 @@ def frf(H, *, names=None, modes=None):
 
 
 def modes_chart(modes):
-    """Natural frequencies as a table-like chart: one stem per mode, coloured by kind."""
+    """Natural frequencies as a table-like chart: one stem per mode, coloured by kind.
+
+    Parameters
+    ----------
+    modes : xarray.Dataset
+        Result of :func:`~pipefsi.natural_frequencies`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 3.5))
     f = modes.frequency.values
@@ -119,7 +129,22 @@ def mode_shape(shapes, mode: int = 0):
 
 
 def layout(model, shapes=None, mode: int = 0, scale: float | None = None):
-    """3-D layout of the model; with ``shapes``, the deformed shape of one mode."""
+    """3-D layout of the model; with ``shapes``, the deformed shape of one mode.
+
+    Parameters
+    ----------
+    model : Model
+    shapes : xarray.Dataset, optional
+        Result of :func:`~pipefsi.mode_shapes`.
+    mode : int
+        Index of the mode to draw (0-based, into ``shapes``).
+    scale : float, optional
+        Displacement scale (default: 15 % of the model's size for the largest).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _plt()
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
@@ -152,7 +177,18 @@ def layout(model, shapes=None, mode: int = 0, scale: float | None = None):
 
 
 def save(fig, path: str | Path) -> Path:
-    """Save and close a figure."""
+    """Save and close a figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or Path
+        ``.png``, ``.pdf`` or ``.svg``.
+
+    Returns
+    -------
+    Path
+    """
     plt = _plt()
     fig.savefig(path, dpi=120)
     plt.close(fig)

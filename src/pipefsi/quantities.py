@@ -40,7 +40,22 @@ ELEMENT_QUANTITIES = {
 
 
 def quantity_units(location: str) -> tuple[str, str]:
-    """(unit, long name) of a response location string."""
+    """(unit, long name) of a response location string.
+
+    Parameters
+    ----------
+    location : str
+        ``NODE:QTY`` or ``ELEMENT@S:QTY``.
+
+    Returns
+    -------
+    (str, str)
+
+    Raises
+    ------
+    ModelError
+        An unknown quantity.
+    """
     _, s, q = parse_location(location)
     table = NODE_QUANTITIES if s is None else ELEMENT_QUANTITIES
     if q not in table:

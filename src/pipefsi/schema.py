@@ -2,7 +2,7 @@
 
 Each :class:`Parameter` says who owns it (the fluid, a material, a
 section, a node, an accumulator, an element), its key in the model file
-(and in dotted parameter paths), its unit kind (:data:`pipefsi.units.KINDS`),
+(and in dotted parameter paths), its unit kind (:data:`pipefsi.units.UNIT_KINDS`),
 its default, the range it may take with the reason, and a one-line doc.
 Relations between parameters of one owner (a precharge against the mean
 pressure, a wall thickness against the radius) are :class:`Rule` entries.
@@ -72,13 +72,32 @@ class Bound:
     reason: str = ""
 
     def contains(self, v: float) -> bool:
-        """Whether ``v`` lies in the interval."""
+        """Whether ``v`` lies in the interval.
+
+        Parameters
+        ----------
+        v : float
+
+        Returns
+        -------
+        bool
+        """
         lo = v >= self.low if self.low_closed else v > self.low
         hi = v <= self.high if self.high_closed else v < self.high
         return bool(lo and hi)
 
     def text(self, name: str = "x") -> str:
-        """The interval as an inequality: ``1 <= n <= 1.66667``, ``density > 0``."""
+        """The interval as an inequality: ``1 <= n <= 1.66667``, ``density > 0``.
+
+        Parameters
+        ----------
+        name : str
+            The name of the variable.
+
+        Returns
+        -------
+        str
+        """
         lo = "<=" if self.low_closed else "<"
         hi = "<=" if self.high_closed else "<"
         if self.low > -INF and self.high < INF:
@@ -108,8 +127,8 @@ class Parameter:
         The object it belongs to, a key of :data:`OWNERS`.
     key : str
         Its key in the model file and in parameter paths.
-    kind : str or None
-        Unit kind (:data:`pipefsi.units.KINDS`); None for text and structure.
+    unit_kind : str or None
+        Unit kind (:data:`pipefsi.units.UNIT_KINDS`); None for text and structure.
     default : object
         :data:`REQUIRED`, ``None`` (absent: derived or not used) or a value.
     doc : str
@@ -122,12 +141,12 @@ class Parameter:
     form : str
         ``"number"``, ``"text"`` (one of ``choices``), ``"name"``,
         ``"vector"`` (three lengths), ``"dofs"`` (list of DOFs),
-        ``"dof_table"`` (DOF -> number, kinds by ``dof_kinds``),
+        ``"dof_table"`` (DOF -> number, kinds by ``dof_unit_kinds``),
         ``"tensor"``, ``"table"`` (a sub-table), ``"reference"`` (the name of
         another table) or ``"derived"`` (not in the file; a path only).
     choices : tuple of str
         Allowed texts of a ``"text"`` parameter.
-    dof_kinds : (str, str), optional
+    dof_unit_kinds : (str, str), optional
         Unit kinds of translational and rotational DOFs of a ``"dof_table"``.
     attr : str, optional
         Attribute of the owner's Python object (default: ``key``).
@@ -140,14 +159,14 @@ class Parameter:
 
     owner: str
     key: str
-    kind: str | None
+    unit_kind: str | None
     default: Any
     doc: str
     bound: Bound | None = None
     usual: Bound | None = None
     form: str = "number"
     choices: tuple[str, ...] = ()
-    dof_kinds: tuple[str, str] | None = None
+    dof_unit_kinds: tuple[str, str] | None = None
     attr: str = ""
     in_use: Callable[[Any, Any], float] | None = field(default=None, compare=False)
     excludes: tuple[str, ...] = ()
@@ -240,8 +259,8 @@ _LOSS_USUAL = ("above 1, beyond the most lossy elastomers; check that it is not 
 _LENGTH = "a size is positive"
 
 
-def _number(owner, key, kind, default, doc, bound=None, usual=None, **kw) -> Parameter:
-    return Parameter(owner, key, kind, default, doc, bound, usual, **kw)
+def _number(owner, key, unit_kind, default, doc, bound=None, usual=None, **kw) -> Parameter:
+    return Parameter(owner, key, unit_kind, default, doc, bound, usual, **kw)
 
 
 #: every model parameter, in the order of the model file
@@ -307,12 +326,12 @@ PARAMETERS: tuple[Parameter, ...] = (
               "`ux uy uz rx ry rz`, or `\"all\"`", form="dofs"),
     Parameter("node", "springs", None, {}, "stiffness to ground per DOF, an inline table "
               "such as `{ uy = 1.0e5, rz = 20.0 }` [N/m, N m/rad]", form="dof_table",
-              dof_kinds=("stiffness", "rotational_stiffness"),
+              dof_unit_kinds=("stiffness", "rotational_stiffness"),
               bound=_not_negative("a spring to ground stores energy: a negative stiffness "
                                   "would make the support a source of instability")),
     Parameter("node", "dampers", None, {}, "viscous damping to ground per DOF, an inline "
               "table [N s/m, N m s/rad]", form="dof_table",
-              dof_kinds=("damping", "rotational_damping"),
+              dof_unit_kinds=("damping", "rotational_damping"),
               bound=_not_negative("a passive damper dissipates energy")),
     _number("node", "mass", "mass", 0.0, "concentrated mass", _not_negative("a mass is not "
                                                                              "negative")),
@@ -472,17 +491,53 @@ del _p
 
 
 def parameters(owner: str) -> dict[str, Parameter]:
-    """The parameters of ``owner`` by key, in file order."""
+    """The parameters of ``owner`` by key, in file order.
+
+    Parameters
+    ----------
+    owner : str
+        A key of :data:`OWNERS`.
+
+    Returns
+    -------
+    dict of str -> Parameter
+    """
     return _BY_OWNER[owner]
 
 
 def parameter(owner: str, key: str) -> Parameter:
-    """The parameter ``key`` of ``owner`` (KeyError if there is none)."""
+    """The parameter ``key`` of ``owner``.
+
+    Parameters
+    ----------
+    owner : str
+        A key of :data:`OWNERS`.
+    key : str
+
+    Returns
+    -------
+    Parameter
+
+    Raises
+    ------
+    KeyError
+        There is none.
+    """
     return _BY_OWNER[owner][key]
 
 
 def rules(owner: str) -> tuple[Rule, ...]:
-    """The relations between the parameters of ``owner``."""
+    """The relations between the parameters of ``owner``.
+
+    Parameters
+    ----------
+    owner : str
+        A key of :data:`OWNERS`.
+
+    Returns
+    -------
+    tuple of Rule
+    """
     return tuple(r for r in RULES if r.owner == owner)
 
 
@@ -600,8 +655,8 @@ class Target:
     parameter : Parameter
     dof : str or None
         The DOF of a ``springs``/``dampers`` path.
-    kind : str
-        Unit kind of the value (:data:`pipefsi.units.KINDS`).
+    unit_kind : str
+        Unit kind of the value (:data:`pipefsi.units.UNIT_KINDS`).
     """
 
     path: str
@@ -609,7 +664,7 @@ class Target:
     name: str | None
     parameter: Parameter
     dof: str | None
-    kind: str
+    unit_kind: str
 
 
 _PATHS = ("fluid.KEY, materials.NAME.KEY, sections.NAME.KEY, nodes.NAME.KEY, "
@@ -620,7 +675,17 @@ _DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 
 
 def variable_keys(owner: str) -> list[str]:
-    """Keys of ``owner`` that a dotted path may vary."""
+    """Keys of ``owner`` that a dotted path may vary.
+
+    Parameters
+    ----------
+    owner : str
+        A key of :data:`OWNERS`.
+
+    Returns
+    -------
+    list of str
+    """
     return [k for k, p in _BY_OWNER[owner].items() if p.variable]
 
 
@@ -671,8 +736,8 @@ def resolve(path: str) -> Target:
     for o in owners:
         p = _BY_OWNER[o].get(key)
         if p is not None and p.variable and (dof is not None) == (p.form == "dof_table"):
-            kind = p.kind if dof is None else p.dof_kinds[dof in _ROTATIONS]
-            return Target(str(path), o, name, p, dof, kind)
+            unit_kind = p.unit_kind if dof is None else p.dof_unit_kinds[dof in _ROTATIONS]
+            return Target(str(path), o, name, p, dof, unit_kind)
     allowed = sorted({k for o in owners for k in variable_keys(o)
                       if _BY_OWNER[o][k].form != "dof_table"})
     if owners == ("node",):
@@ -709,11 +774,11 @@ def _allowed_text(p: Parameter) -> str:
 
 def _unit_text(p: Parameter) -> str:
     from .units import si_unit
-    if p.dof_kinds:
-        return ", ".join(si_unit(k) for k in p.dof_kinds)
-    if p.kind is None:
+    if p.dof_unit_kinds:
+        return ", ".join(si_unit(k) for k in p.dof_unit_kinds)
+    if p.unit_kind is None:
         return "–"
-    return si_unit(p.kind)
+    return si_unit(p.unit_kind)
 
 
 def markdown(owner: str) -> str:

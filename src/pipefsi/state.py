@@ -122,6 +122,15 @@ def state_rotation(R: np.ndarray) -> np.ndarray:
     ``S_global = Q @ S_local`` with ``Q = blockdiag(R, R, R, R, 1, 1)``: the
     four vectors rotate, pressure and ``zeta`` are scalars (``zeta`` keeps the
     sign of its element's axis).
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Rotation from the local to the global frame.
+
+    Returns
+    -------
+    (14, 14) ndarray
     """
     Q = np.zeros((N_STATE, N_STATE))
     for k in range(4):
@@ -135,6 +144,15 @@ def end_rotation(R: np.ndarray) -> np.ndarray:
     """7x7 matrix mapping local end displacements ``(u, theta, zeta)`` to the global frame.
 
     ``q_global = Qe @ q_local`` with ``Qe = blockdiag(R, R, 1)``.
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Rotation from the local to the global frame.
+
+    Returns
+    -------
+    (7, 7) ndarray
     """
     Qe = np.zeros((N_END, N_END))
     Qe[0:3, 0:3] = R

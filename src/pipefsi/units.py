@@ -14,11 +14,21 @@ from typing import NamedTuple
 
 from .errors import ModelError
 
-__all__ = ["KINDS", "UnitKind", "to_si", "to_unit", "si_unit"]
+__all__ = ["UNIT_KINDS", "KINDS", "UnitKind", "to_si", "to_unit", "si_unit"]
 
 
 class UnitKind(NamedTuple):
-    """A kind of quantity: its SI unit for pint, as written in results, and an example."""
+    """A kind of quantity: its SI unit for pint, as written in results, and an example.
+
+    Parameters
+    ----------
+    pint : str
+        SI unit in pint's syntax (``""`` for dimensionless).
+    example : str
+        Example for messages.
+    label : str
+        SI unit as written in results and tables.
+    """
 
     pint: str       #: SI unit in pint's syntax ("" for dimensionless)
     example: str    #: example for messages
@@ -27,7 +37,7 @@ class UnitKind(NamedTuple):
 
 #: kind of quantity -> its SI unit (the one table of units; the parameter
 #: schema, :mod:`pipefsi.schema`, gives each model parameter one of these kinds)
-KINDS: dict[str, UnitKind] = {
+UNIT_KINDS: dict[str, UnitKind] = {
     "length": UnitKind("m", '"16.5 mm" or 0.0165', "m"),
     "pressure": UnitKind("Pa", '"207 GPa" or 2.07e11', "Pa"),
     "density": UnitKind("kg/m^3", '"7.85 g/cm^3" or 7850', "kg/m^3"),
@@ -47,11 +57,23 @@ KINDS: dict[str, UnitKind] = {
     "time": UnitKind("s", '"5 ms" or 0.005', "s"),
     "dimensionless": UnitKind("", "0.3", "1"),
 }
+#: former name of :data:`UNIT_KINDS`
+KINDS = UNIT_KINDS
 
 
-def si_unit(kind: str) -> str:
-    """The SI unit of ``kind`` as written in results (``"Pa s"``, ``"N m/rad"``, ``"1"``)."""
-    return KINDS[kind].label
+def si_unit(unit_kind: str) -> str:
+    """The SI unit of ``unit_kind`` as written in results (``"Pa s"``, ``"N m/rad"``, ``"1"``).
+
+    Parameters
+    ----------
+    unit_kind : str
+        A key of :data:`UNIT_KINDS`.
+
+    Returns
+    -------
+    str
+    """
+    return UNIT_KINDS[unit_kind].label
 
 
 @functools.lru_cache(maxsize=1)
@@ -68,7 +90,7 @@ def _registry():
 # ``number * factor`` bit for bit as ``pint.Quantity(text).to(si).magnitude``
 # -- tests/test_startup.py checks every entry against pint.  Anything else (other
 # units, other spellings, a wrong dimension) goes to pint as before.
-#: unit expression (spaces as "*", "**" as "^") -> (SI unit of KINDS, factor)
+#: unit expression (spaces as "*", "**" as "^") -> (SI unit of UNIT_KINDS, factor)
 _FAST_UNITS: dict[str, tuple[str, float]] = {
     **{u: ("m", f) for u, f in {
         "m": 1.0, "mm": 0.001, "cm": 0.01, "dm": 0.1, "km": 1000.0, "um": 1e-06, "µm": 1e-06,
@@ -131,7 +153,7 @@ def _fast_si(text: str, si: str) -> float | None:
         return None
 
 
-def to_si(value: object, kind: str, where: str) -> float:
+def to_si(value: object, unit_kind: str, where: str) -> float:
     """Convert a number or a string with a unit to a float in SI units.
 
     The one parser of "number or unit string" in pipefsi: model files, the
@@ -142,29 +164,29 @@ def to_si(value: object, kind: str, where: str) -> float:
     value : number or str
         A bare number (SI), a string holding a number (SI) or a string with
         a unit (``"16.5 mm"``).
-    kind : str
-        One of :data:`KINDS`.
+    unit_kind : str
+        One of :data:`UNIT_KINDS`.
     where : str
         Location for messages, e.g. ``"system1.toml: [sections.tube] inner_diameter"``.
 
     Returns
     -------
     float
-        The value in the SI unit of ``kind``.
+        The value in the SI unit of ``unit_kind``.
 
     Raises
     ------
     ModelError
         Not a number, an unparsable unit, or a wrong dimension.
     """
-    si, example, _ = KINDS[kind]
-    return _convert(value, si, where, kind.replace("_", " "), example)
+    si, example, _ = UNIT_KINDS[unit_kind]
+    return _convert(value, si, where, unit_kind.replace("_", " "), example)
 
 
 def to_unit(value: object, unit: str, where: str) -> float:
     """Convert a number (taken as already in ``unit``) or a string with a unit to ``unit``.
 
-    For units that are no :data:`KINDS` entry (an impulse in ``N*s``, say).
+    For units that are no :data:`UNIT_KINDS` entry (an impulse in ``N*s``, say).
 
     Parameters
     ----------

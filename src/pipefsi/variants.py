@@ -190,6 +190,16 @@ def damping_scaled(model, t: float):
     viscosity (wall friction), dampers, accumulator neck resistances and
     orifice resistances.  The eigensolver follows the natural frequencies
     of the conservative model (``t = 0``) to the given one by continuation.
+
+    Parameters
+    ----------
+    model : Model
+    t : float
+        The scale of every dissipation.
+
+    Returns
+    -------
+    Model
     """
     t = float(t)
     fl = model.fluid

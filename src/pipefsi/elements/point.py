@@ -79,7 +79,17 @@ class Accumulator:
         return self.gas_volume / (self.polytropic_index * self.mean_pressure)
 
     def inertance(self, fluid: Fluid) -> float:
-        """Neck inertance ``Ln`` [kg/m^4] (0 without a neck)."""
+        """Neck inertance ``Ln`` [kg/m^4] (0 without a neck).
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid in the neck.
+
+        Returns
+        -------
+        float
+        """
         if self.neck_inertance is not None:
             return self.neck_inertance
         if self.neck_length is None:
@@ -88,7 +98,17 @@ class Accumulator:
         return fluid.density * self.neck_length / area
 
     def resistance(self, fluid: Fluid) -> float:
-        """Neck resistance ``Rn`` [Pa s/m^3]: given, or laminar from the neck size."""
+        """Neck resistance ``Rn`` [Pa s/m^3]: given, or laminar from the neck size.
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid in the neck (its viscosity).
+
+        Returns
+        -------
+        float
+        """
         if self.neck_resistance is not None:
             return self.neck_resistance
         if self.neck_length is None or fluid.viscosity == 0:
@@ -96,7 +116,18 @@ class Accumulator:
         return 128.0 * fluid.viscosity * self.neck_length / (math.pi * self.neck_diameter ** 4)
 
     def admittance_factor(self, fluid: Fluid, omega: np.ndarray) -> np.ndarray:
-        """``j omega Za = j omega Rn - omega^2 Ln + 1/Ca`` (polynomial in omega) [Pa/m^3]."""
+        """``j omega Za = j omega Rn - omega^2 Ln + 1/Ca`` (polynomial in omega) [Pa/m^3].
+
+        Parameters
+        ----------
+        fluid : Fluid
+        omega : array_like, complex
+            Angular frequencies [rad/s].
+
+        Returns
+        -------
+        ndarray, complex, shape of ``omega``
+        """
         omega = np.asarray(omega, dtype=complex)
         return (1j * omega * self.resistance(fluid) - omega ** 2 * self.inertance(fluid)
                 + 1.0 / self.compliance)
@@ -157,13 +188,34 @@ class Orifice:
         return self.element_type
 
     def linear_resistance(self, fluid: Fluid) -> float:
-        """``R`` [Pa s/m^3]: given, or ``rho Q_mean / (Cd^2 A^2)``."""
+        """``R`` [Pa s/m^3]: given, or ``rho Q_mean / (Cd^2 A^2)``.
+
+        Parameters
+        ----------
+        fluid : Fluid
+            The liquid (its density).
+
+        Returns
+        -------
+        float
+        """
         if self.resistance is not None:
             return self.resistance
         area = math.pi * self.diameter ** 2 / 4
         return fluid.density * self.mean_flow / (self.discharge_coefficient ** 2 * area ** 2)
 
     def impedance_factor(self, fluid: Fluid, omega: np.ndarray) -> np.ndarray:
-        """``j omega Zo = j omega R - omega^2 L`` (polynomial in omega)."""
+        """``j omega Zo = j omega R - omega^2 L`` (polynomial in omega) [Pa s/m^3 x rad/s].
+
+        Parameters
+        ----------
+        fluid : Fluid
+        omega : array_like, complex
+            Angular frequencies [rad/s].
+
+        Returns
+        -------
+        ndarray, complex, shape of ``omega``
+        """
         omega = np.asarray(omega, dtype=complex)
         return 1j * omega * self.linear_resistance(fluid) - omega ** 2 * self.inertance

@@ -74,7 +74,7 @@ def _values(ctx: _Ctx, d: dict, owner: str, table: str) -> dict[str, Any]:
     for key, p in schema.parameters(owner).items():
         if p.form == "number":
             if key in d:
-                out[p.attr] = to_si(d[key], p.kind, ctx.at(table, key))
+                out[p.attr] = to_si(d[key], p.unit_kind, ctx.at(table, key))
             elif p.required:
                 raise ctx.fail(table, key, "is required")
         elif p.form == "text":
@@ -105,7 +105,7 @@ def _dof_table(ctx: _Ctx, value: Any, table: str, key: str) -> dict[str, float]:
         if dof not in NODE_DOFS:
             raise ctx.fail(table, f"{key}.{dof}", f"unknown degree of freedom; allowed: "
                                                   f"{', '.join(NODE_DOFS)}")
-        kinds = schema.parameter("node", key).dof_kinds
+        kinds = schema.parameter("node", key).dof_unit_kinds
         out[dof] = to_si(v, kinds[dof not in _TRANSLATIONAL], ctx.at(table, f"{key}.{dof}"))
     return out
 
@@ -272,7 +272,24 @@ def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
 
 
 def loads(text: str, source: str = "<string>") -> Model:
-    """Model from TOML text."""
+    """Model from TOML text.
+
+    Parameters
+    ----------
+    text : str
+        Format-1 TOML.
+    source : str
+        Name used in messages.
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    ModelError
+        Not TOML, or not a valid model (naming ``source``, the table and the key).
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -281,7 +298,26 @@ def loads(text: str, source: str = "<string>") -> Model:
 
 
 def load(path: str | Path) -> Model:
-    """Model from a format-1 TOML file."""
+    """Model from a format-1 TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    ModelError
+        Unreadable, not TOML, or not a valid model (naming the file, the table and the key).
+
+    Warns
+    -----
+    RangeWarning
+        A value outside its usual physical range (naming the file, the table and the key).
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -398,7 +434,16 @@ def _key(k: str) -> str:
 
 
 def dumps(model: Model) -> str:
-    """Format-1 TOML text of ``model`` (SI numbers, round-trips exactly)."""
+    """Format-1 TOML text of ``model`` (SI numbers, round-trips exactly).
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    str
+    """
     d = to_dict(model)
     lines = ["[pipefsi]"] + [f"{_key(k)} = {_val(v)}" for k, v in d["pipefsi"].items()]
     lines += ["", "[fluid]"] + [f"{_key(k)} = {_val(v)}" for k, v in d["fluid"].items()]
@@ -416,9 +461,22 @@ def dumps(model: Model) -> str:
 
 
 def save(model: Model, path: str | Path, *, overwrite: bool = False) -> Path:
-    """Write ``model`` to a format-1 TOML file; refuses to replace a file unless ``overwrite``."""
+    """Write ``model`` to a format-1 TOML file; refuses to replace a file unless ``overwrite``.
+
+    Parameters
+    ----------
+    model : Model
+    path : str or Path
+    overwrite : bool
+        Replace an existing file.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     p = Path(path)
     if p.exists() and not overwrite:
-        raise ModelError(f"{p}: exists; not overwritten (use overwrite=True, or --force)")
+        raise ModelError(f"{p}: exists; not overwritten (use overwrite=True, or --overwrite)")
     p.write_text(dumps(model), encoding="utf-8")
     return p

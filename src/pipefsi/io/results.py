@@ -55,7 +55,16 @@ def _join_complex(ds: xr.Dataset) -> xr.Dataset:
 
 
 def dataset_to_json(ds: xr.Dataset) -> dict:
-    """A JSON-ready dict of a result (complex values as real/imag lists)."""
+    """A JSON-ready dict of a result (complex values as real/imag lists).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+
+    Returns
+    -------
+    dict
+    """
     def enc(x):
         x = np.asarray(x)
         if np.iscomplexobj(x):
@@ -76,15 +85,28 @@ def save_dataset(ds: xr.Dataset, path: str | Path, *, overwrite: bool = False,
                  csv_table=None) -> Path:
     """Write a result to ``.nc`` (lossless), ``.json`` or ``.csv``.
 
-    ``csv_table`` (a callable returning text) supplies the CSV layout; CSV is
-    for reading by eye and spreadsheets, netCDF for lossless round trips.
-    A file that exists is not replaced unless ``overwrite``.
+    CSV is for reading by eye and spreadsheets, netCDF for lossless round
+    trips.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+    path : str or Path
+        ``.nc``, ``.json`` or ``.csv``.
+    overwrite : bool
+        Replace an existing file (otherwise it is not touched).
+    csv_table : callable(ds) -> str, optional
+        The CSV layout.
+
+    Returns
+    -------
+    Path
     """
     p = Path(path)
     if p.suffix not in SUFFIXES:
         raise ModelError(f"{p}: unknown result format {p.suffix!r}; use one of {', '.join(SUFFIXES)}")
     if p.exists() and not overwrite:
-        raise ModelError(f"{p}: exists; not overwritten (use --force)")
+        raise ModelError(f"{p}: exists; not overwritten (use overwrite=True, or --overwrite)")
     if p.suffix == ".nc":
         _split_complex(ds).to_netcdf(p, engine="scipy")
     elif p.suffix == ".json":
@@ -97,7 +119,17 @@ def save_dataset(ds: xr.Dataset, path: str | Path, *, overwrite: bool = False,
 
 
 def load_dataset(path: str | Path) -> xr.Dataset:
-    """Read a result written by :func:`save_dataset` as ``.nc``."""
+    """Read a result written by :func:`save_dataset` as ``.nc``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    xarray.Dataset
+        With its complex variables recombined.
+    """
     import xarray as xr
     p = Path(path)
     with xr.open_dataset(p, engine="scipy") as ds:

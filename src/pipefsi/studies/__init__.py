@@ -19,6 +19,7 @@ TYPE_CHECKING = False   # as typing.TYPE_CHECKING, without importing typing (sta
 _LAZY = {
     "CalibrationResult": ".calibration", "calibrate": ".calibration", "frf_peaks": ".calibration",
     "latin_hypercube_points": ".params", "parse_values": ".params", "path_kind": ".params",
+    "path_unit_kind": ".params",
     "random_points": ".params",
     "sensitivities": ".sensitivity", "sensitivity_table": ".sensitivity",
     "add_tracks": ".runner", "evaluate_point": ".runner", "sweep": ".runner",
@@ -27,11 +28,13 @@ _LAZY = {
 
 __all__ = ["sweep", "add_tracks", "evaluate_point", "mac", "mac_vectors", "track",
            "sensitivities", "sensitivity_table", "calibrate", "CalibrationResult", "frf_peaks",
-           "parse_values", "path_kind", "random_points", "latin_hypercube_points"]
+           "parse_values", "path_unit_kind", "path_kind", "random_points",
+           "latin_hypercube_points"]
 
 if TYPE_CHECKING:
     from .calibration import CalibrationResult, calibrate, frf_peaks
-    from .params import latin_hypercube_points, parse_values, path_kind, random_points
+    from .params import (latin_hypercube_points, parse_values, path_kind, path_unit_kind,
+                         random_points)
     from .runner import add_tracks, evaluate_point, sweep
     from .sensitivity import sensitivities, sensitivity_table
     from .tracking import mac, mac_vectors, track

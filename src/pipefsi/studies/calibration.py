@@ -21,22 +21,63 @@ into frequencies with :func:`frf_peaks`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from ..errors import ModelError, SolverError
 from ..model import Model
-from .params import current_value, path_kind
+from ..units import si_unit
+from .params import current_value, path_unit_kind
 from .sensitivity import sensitivities
 from .tracking import mac_vectors
+
+if TYPE_CHECKING:   # xarray is imported where a dataset is built (start-up time)
+    import xarray as xr
 
 __all__ = ["calibrate", "CalibrationResult", "frf_peaks"]
 
 
 @dataclass
 class CalibrationResult:
-    """Outcome of :func:`calibrate` (all values SI, frequencies in Hz)."""
+    """Outcome of :func:`calibrate` (all values SI, frequencies in Hz).
+
+    The one result of pipefsi that is not an :class:`xarray.Dataset`: a fit
+    returns a model (the fitted :class:`~pipefsi.Model`, to save or analyse
+    further), a few named scalars per parameter and a report, not arrays on
+    shared dimensions.  :meth:`to_dataset` gives the arrays as a Dataset
+    (dimensions ``parameter`` and ``measurement``) for saving with
+    :func:`pipefsi.io.results.save_dataset`.
+
+    Parameters
+    ----------
+    params : list of str
+        The parameter paths, in order.
+    values, initial : dict of path -> float
+        Fitted and starting values.
+    bounds : dict of path -> (float, float)
+    std_error : dict of path -> float
+        1-sigma from the Jacobian (nan if undetermined).
+    measured : (m,) ndarray
+        Measured frequencies [Hz].
+    fitted, initial_fitted : (m,) ndarray
+        The matched model frequencies at the fit and at the start [Hz].
+    matched_mode : (m,) int ndarray
+        Mode number (1-based) in the fitted model of each measured frequency.
+    model : Model
+        The fitted model.
+    cost : float
+        ``0.5 sum r^2`` at the fit.
+    n_evaluations : int
+        Model evaluations.
+    success : bool
+    message : str
+        The optimiser's.
+    mac : (m,) ndarray
+        MAC of each matched mode to its starting shape.
+    history : list of (values, cost)
+        Every evaluation.
+    """
 
     params: list[str]
     values: dict[str, float]            #: fitted values
@@ -55,13 +96,58 @@ class CalibrationResult:
     mac: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: MAC to the starting shapes
     history: list = field(default_factory=list)
 
+    def to_dataset(self) -> "xr.Dataset":
+        """The fit as an :class:`xarray.Dataset` (without the model).
+
+        Returns
+        -------
+        xarray.Dataset
+            ``value``, ``initial``, ``low``, ``high``, ``std_error`` on
+            ``parameter``; ``measured``, ``fitted``, ``initial_fitted``,
+            ``matched_mode``, ``mac`` on ``measurement``; the cost, the
+            evaluations and the optimiser's verdict as attributes.
+        """
+        import xarray as xr
+        p = self.params
+        units = [si_unit(path_unit_kind(x)) for x in p]
+
+        def per_param(d, long):
+            return ("parameter", np.array([float(d[x]) for x in p]), {"long_name": long})
+        macs = self.mac if self.mac.size == self.measured.size else np.full(self.measured.size,
+                                                                             np.nan)
+        return xr.Dataset(
+            {"value": per_param(self.values, "fitted value (SI)"),
+             "initial": per_param(self.initial, "starting value (SI)"),
+             "low": per_param({x: self.bounds[x][0] for x in p}, "lower bound (SI)"),
+             "high": per_param({x: self.bounds[x][1] for x in p}, "upper bound (SI)"),
+             "std_error": per_param(self.std_error, "1-sigma standard error (SI)"),
+             "units": ("parameter", np.array(units, dtype=object), {"long_name": "SI unit"}),
+             "measured": ("measurement", self.measured, {"units": "Hz",
+                                                         "long_name": "measured frequency"}),
+             "fitted": ("measurement", self.fitted, {"units": "Hz",
+                                                     "long_name": "model frequency at the fit"}),
+             "initial_fitted": ("measurement", self.initial_fitted,
+                                {"units": "Hz", "long_name": "model frequency at the start"}),
+             "matched_mode": ("measurement", np.asarray(self.matched_mode, dtype=int),
+                              {"units": "1", "long_name": "mode number in the fitted model"}),
+             "mac": ("measurement", macs, {"units": "1", "long_name": "MAC to the start shape"})},
+            coords={"parameter": p, "measurement": np.arange(1, self.measured.size + 1)},
+            attrs={"model": self.model.name, "cost": self.cost,
+                   "n_evaluations": int(self.n_evaluations), "success": int(self.success),
+                   "message": self.message})
+
     @property
     def residuals(self) -> np.ndarray:
         """Relative errors (f_fit - f_measured) / f_measured."""
         return (self.fitted - self.measured) / self.measured
 
     def table(self) -> str:
-        """A text report of the fit."""
+        """A text report of the fit.
+
+        Returns
+        -------
+        str
+        """
         lines = [f"{'parameter':<36} {'start':>12} {'fitted':>12} {'+/- 1 sigma':>12} "
                  f"{'bounds':>26}"]
         for p in self.params:
@@ -91,6 +177,22 @@ def frf_peaks(f: np.ndarray, h: np.ndarray, *, prominence_db: float = 6.0,
     Local maxima of ``20 log10 |h|`` that stand ``prominence_db`` above
     their surroundings (:func:`scipy.signal.find_peaks`), refined by a
     parabola through the three points around each maximum.
+
+    Parameters
+    ----------
+    f : (n,) array
+        Frequencies [Hz].
+    h : (n,) array
+        The FRF (complex or magnitude).
+    prominence_db : float
+        Least prominence of a peak [dB].
+    f_range : (float, float), optional
+        Keep only peaks in this band [Hz].
+
+    Returns
+    -------
+    ndarray
+        Peak frequencies [Hz].
     """
     from scipy.signal import find_peaks
     f = np.asarray(f, dtype=float)
@@ -148,19 +250,25 @@ def calibrate(model: Model, params: Mapping[str, tuple[float, float]],
         Starting values (default: the model's values, clipped to the bounds).
     max_evaluations : int
         Model evaluations allowed to the optimiser.
+    tolerance : float
+        ``xtol``, ``ftol`` and ``gtol`` of :func:`scipy.optimize.least_squares`.
     max_damping_ratio : float
         Passed to :func:`~pipefsi.natural_frequencies` (damped models).
+    verbose : bool
+        Print each evaluation.
 
     Returns
     -------
     CalibrationResult
+        Not a Dataset: the one exception of the analyses (it carries the
+        fitted model); :meth:`CalibrationResult.to_dataset` converts it.
     """
     from scipy.optimize import least_squares, linear_sum_assignment  # start-up time
     paths = list(params)
     if not paths:
         raise ModelError("calibrate: give at least one parameter with bounds")
     for p in paths:
-        path_kind(p)
+        path_unit_kind(p)
     meas = np.asarray(measured, dtype=float).reshape(-1)
     if meas.size == 0 or not np.all(np.isfinite(meas)) or np.any(meas <= 0):
         raise ModelError("calibrate: measured frequencies must be finite numbers > 0 Hz")

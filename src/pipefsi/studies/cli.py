@@ -13,7 +13,14 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub) -> None:
-    """Register ``pipefsi sweep``."""
+    """Register ``pipefsi sweep``, ``sensitivity`` and ``calibrate``.
+
+    Parameters
+    ----------
+    sub : argparse subparsers
+        The ``pipefsi`` command's subcommands.
+    """
+    from ..cli import add_damping_option, add_overwrite_option
     s = sub.add_parser(
         "sweep", help="natural frequencies or FRFs over a grid or sample of parameters",
         description="Evaluate modes or FRFs for variants of a model. PATH is a dotted path "
@@ -28,8 +35,7 @@ def add_parser(sub) -> None:
     s.add_argument("--analysis", choices=("modes", "frf"), default="modes")
     s.add_argument("--fmax", required=True, help="upper frequency, Hz (or with unit)")
     s.add_argument("--fmin", default="0", help="lower frequency, Hz (default 0)")
-    s.add_argument("--max-damping", type=float, default=0.5,
-                   help="modes of damped models: largest damping ratio (default 0.5)")
+    add_damping_option(s, "modes of damped models: largest damping ratio (default 0.5)")
     s.add_argument("--excite", metavar="NODE:DOF", help="frf: excitation")
     s.add_argument("--respond", action="append", metavar="LOCATION", help="frf: response(s)")
     s.add_argument("--points", type=int, default=500, help="frf: frequencies (default 500)")
@@ -44,8 +50,7 @@ def add_parser(sub) -> None:
                    help="save (and resume) the sweep in this netCDF file")
     s.add_argument("--plot", metavar="FILE", help="frequencies vs the first parameter "
                    "(modes) or FRF overlay (frf)")
-    s.add_argument("--force", action="store_true",
-                   help="overwrite an output file that holds something else")
+    add_overwrite_option(s, "replace an output file that holds something else")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
     t = sub.add_parser(
@@ -57,10 +62,10 @@ def add_parser(sub) -> None:
     t.add_argument("--param", action="append", required=True, metavar="PATH")
     t.add_argument("--fmax", required=True)
     t.add_argument("--fmin", default="0")
-    t.add_argument("--max-damping", type=float, default=0.5)
+    add_damping_option(t, "largest damping ratio searched for (default 0.5)")
     t.add_argument("--json", action="store_true")
     t.add_argument("-o", "--output", metavar="FILE", help="save (.nc, .json)")
-    t.add_argument("--force", action="store_true")
+    add_overwrite_option(t, "replace an existing output file")
 
     c = sub.add_parser(
         "calibrate", help="fit parameters to measured natural frequencies",
@@ -74,11 +79,11 @@ def add_parser(sub) -> None:
                    help="measured natural frequencies, Hz")
     c.add_argument("--modes", metavar="N1,N2,...", help="mode numbers of the starting model")
     c.add_argument("--fmax", help="band searched (default 1.25 x the largest measured)")
-    c.add_argument("--max-damping", type=float, default=0.5)
+    add_damping_option(c, "largest damping ratio searched for (default 0.5)")
     c.add_argument("--max-evaluations", type=int, default=30)
     c.add_argument("--json", action="store_true")
     c.add_argument("-o", "--output", metavar="FILE.toml", help="save the fitted model")
-    c.add_argument("--force", action="store_true")
+    add_overwrite_option(c, "replace an existing output file")
 
 
 class _Bar:
@@ -170,19 +175,19 @@ def _run_sensitivity(args) -> int:
     from ..cli import _freq
     from ..io.modelfile import load
     from .sensitivity import sensitivities, sensitivity_table
-    from .params import path_kind
+    from .params import path_unit_kind
     fmax = _freq(args.fmax, "--fmax")
     fmin = _freq(args.fmin, "--fmin")
     for p in args.param:
-        path_kind(p)
+        path_unit_kind(p)
     if args.output:
         from pathlib import Path
         if Path(args.output).suffix not in (".nc", ".json"):
             raise ModelError(f"{args.output}: save sensitivities as .nc or .json")
-        if Path(args.output).exists() and not args.force:
-            raise ModelError(f"{args.output}: exists; not overwritten (use --force)")
+        if Path(args.output).exists() and not args.overwrite:
+            raise ModelError(f"{args.output}: exists; not overwritten (use --overwrite)")
     model = load(args.model)
-    ds = natural_frequencies(model, fmax, fmin, max_damping_ratio=args.max_damping)
+    ds = natural_frequencies(model, fmax, fmin, max_damping_ratio=args.max_damping_ratio)
     s = sensitivities(model, ds, args.param)
     if args.json:
         print(json.dumps({"frequencies_hz": s["frequency"].values.tolist(),
@@ -199,7 +204,7 @@ def _run_sensitivity(args) -> int:
         print(sensitivity_table(s))
     if args.output:
         from ..io.results import save_dataset
-        save_dataset(s, args.output, overwrite=args.force)
+        save_dataset(s, args.output, overwrite=args.overwrite)
     return 0
 
 
@@ -208,11 +213,11 @@ def _run_calibrate(args) -> int:
     from ..cli import _freq
     from ..io.modelfile import load, save
     from .calibration import calibrate
-    from .params import parse_values, path_kind
+    from .params import parse_values, path_unit_kind
     bounds = {}
     for text in args.param:
         path, vals = _parse_param(text)
-        v = parse_values(vals, path_kind(path), f"command line: --param {path}")
+        v = parse_values(vals, path_unit_kind(path), f"command line: --param {path}")
         if v.size != 2:
             raise ModelError(f"command line: --param {text!r}: expected PATH=LOW,HIGH")
         bounds[path] = (float(v[0]), float(v[1]))
@@ -225,11 +230,11 @@ def _run_calibrate(args) -> int:
             raise ModelError(f"command line: --modes {args.modes!r}: expected integers "
                              "N1,N2,...") from None
     fmax = _freq(args.fmax, "--fmax") if args.fmax else None
-    if args.output and Path(args.output).exists() and not args.force:
-        raise ModelError(f"{args.output}: exists; not overwritten (use --force)")
+    if args.output and Path(args.output).exists() and not args.overwrite:
+        raise ModelError(f"{args.output}: exists; not overwritten (use --overwrite)")
     model = load(args.model)
     res = calibrate(model, bounds, meas, f_max=fmax, modes=modes,
-                    max_damping_ratio=args.max_damping, max_evaluations=args.max_evaluations)
+                    max_damping_ratio=args.max_damping_ratio, max_evaluations=args.max_evaluations)
     if args.json:
         print(json.dumps({"values": res.values, "std_error": res.std_error,
                           "initial": res.initial, "measured_hz": res.measured.tolist(),
@@ -241,7 +246,7 @@ def _run_calibrate(args) -> int:
     else:
         print(res.table())
     if args.output:
-        save(res.model, args.output, overwrite=args.force)
+        save(res.model, args.output, overwrite=args.overwrite)
         print(f"fitted model: {args.output}", file=sys.stderr)
     return 0 if res.success else 1
 
@@ -262,8 +267,8 @@ def _run_sweep(args) -> int:
         raise ModelError(f"command line: --workers must be >= 1, got {args.workers}")
     if args.plot:
         from pathlib import Path
-        if Path(args.plot).exists() and not args.force:
-            raise ModelError(f"{args.plot}: exists; not overwritten (use --force)")
+        if Path(args.plot).exists() and not args.overwrite:
+            raise ModelError(f"{args.plot}: exists; not overwritten (use --overwrite)")
     model = load(args.model)
     kw = {}
     if args.analysis == "frf":
@@ -274,9 +279,9 @@ def _run_sweep(args) -> int:
         kw = dict(frequencies=np.linspace(fmin, fmax, args.points), excite=args.excite,
                   respond=args.respond)
     ds = sweep(model, params, analysis=args.analysis, f_max=fmax, f_min=fmin,
-               max_damping_ratio=args.max_damping, sampling=args.sampling, n=args.samples,
+               max_damping_ratio=args.max_damping_ratio, sampling=args.sampling, n=args.samples,
                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-               output=args.output, overwrite=args.force,
+               output=args.output, overwrite=args.overwrite,
                progress=_Bar(not args.quiet and not args.json), **kw)
     js = _points_json(ds)
     if args.json:

@@ -17,17 +17,18 @@ import numpy as np
 
 from .. import schema
 from ..errors import ModelError
-from ..units import KINDS, to_si
+from .._deprecation import renamed, warn_renamed
+from ..units import UNIT_KINDS, to_si
 from ..variants import value_at
 
-__all__ = ["path_kind", "parse_values", "current_value", "grid_points", "random_points",
+__all__ = ["path_unit_kind", "path_kind", "parse_values", "current_value", "grid_points", "random_points",
            "latin_hypercube_points", "SI_UNITS"]
 
-#: SI unit written in results, per unit kind (a view of :data:`pipefsi.units.KINDS`)
-SI_UNITS = {kind: k.label for kind, k in KINDS.items()}
+#: SI unit written in results, per unit kind (a view of :data:`pipefsi.units.UNIT_KINDS`)
+SI_UNITS = {name: k.label for name, k in UNIT_KINDS.items()}
 
 
-def path_kind(path: str) -> str:
+def path_unit_kind(path: str) -> str:
     """Unit kind of the value at a dotted model path (:func:`pipefsi.schema.resolve`).
 
     Parameters
@@ -37,24 +38,49 @@ def path_kind(path: str) -> str:
     Returns
     -------
     str
-        A key of :data:`pipefsi.units.KINDS`.
+        A key of :data:`pipefsi.units.UNIT_KINDS`.
 
     Raises
     ------
     ModelError
         For a path whose last key is not a numeric model value.
     """
-    return schema.resolve(path).kind
+    return schema.resolve(path).unit_kind
 
 
-def _one(text: str, kind: str, where: str) -> float:
-    return to_si(text.strip(), kind, where)
+def path_kind(path: str) -> str:
+    """Deprecated name of :func:`path_unit_kind`.
+
+    Parameters
+    ----------
+    path : str
+
+    Returns
+    -------
+    str
+    """
+    warn_renamed("path_kind", "path_unit_kind", "pipefsi.studies")
+    return path_unit_kind(path)
 
 
-def parse_values(text: str, kind: str, where: str = "command line") -> np.ndarray:
+def _one(text: str, unit_kind: str, where: str) -> float:
+    return to_si(text.strip(), unit_kind, where)
+
+
+@renamed(kind="unit_kind")
+def parse_values(text: str, unit_kind: str, where: str = "command line") -> np.ndarray:
     """Values from ``a:b:n`` (``n`` evenly spaced, ends included) or ``v1,v2,…``.
 
-    Each value is a number (SI) or a quantity with a unit of ``kind``.
+    Each value is a number (SI) or a quantity with a unit of ``unit_kind``.
+
+    Parameters
+    ----------
+    text : str
+        ``a:b:n`` or ``v1,v2,...``.
+    unit_kind : str
+        A key of :data:`pipefsi.units.UNIT_KINDS` (:func:`path_unit_kind`).
+    where : str
+        Location for messages.
 
     Returns
     -------
@@ -68,7 +94,7 @@ def parse_values(text: str, kind: str, where: str = "command line") -> np.ndarra
         parts = text.split(":")
         if len(parts) != 3:
             raise ModelError(f"{where}: {text!r}: expected a:b:n (start, stop, number of values)")
-        a, b = (_one(p, kind, where) for p in parts[:2])
+        a, b = (_one(p, unit_kind, where) for p in parts[:2])
         try:
             n = int(parts[2])
         except ValueError:
@@ -78,7 +104,7 @@ def parse_values(text: str, kind: str, where: str = "command line") -> np.ndarra
             raise ModelError(f"{where}: {text!r}: the number of values must be >= 1")
         vals = np.linspace(a, b, n) if n > 1 else np.array([a])
     else:
-        vals = np.array([_one(p, kind, where) for p in text.split(",") if p.strip() != ""])
+        vals = np.array([_one(p, unit_kind, where) for p in text.split(",") if p.strip() != ""])
         if vals.size == 0:
             raise ModelError(f"{where}: no values given; expected a:b:n or v1,v2,...")
     if not np.all(np.isfinite(vals)):
@@ -102,7 +128,18 @@ def current_value(model, path: str) -> float:
 
 
 def grid_points(values: dict[str, np.ndarray]) -> list[dict[str, float]]:
-    """All combinations (C order: the last parameter varies fastest)."""
+    """All combinations (C order: the last parameter varies fastest).
+
+    Parameters
+    ----------
+    values : dict of path -> (n_k,) array
+        The values of each parameter.
+
+    Returns
+    -------
+    list of dict
+        One ``{path: value}`` per point.
+    """
     keys = list(values)
     mesh = np.meshgrid(*[np.asarray(values[k], float) for k in keys], indexing="ij")
     flat = [m.ravel() for m in mesh]
@@ -119,7 +156,21 @@ def _bounds(bounds: dict[str, tuple[float, float]]):
 
 
 def random_points(bounds: dict[str, tuple[float, float]], n: int, seed: int = 0) -> list[dict]:
-    """``n`` independent uniform samples in the box ``bounds`` (seeded)."""
+    """``n`` independent uniform samples in the box ``bounds`` (seeded).
+
+    Parameters
+    ----------
+    bounds : dict of path -> (low, high)
+    n : int
+        Number of samples.
+    seed : int
+        Seed of the generator.
+
+    Returns
+    -------
+    list of dict
+        One ``{path: value}`` per sample.
+    """
     keys, lo, hi = _bounds(bounds)
     u = np.random.default_rng(seed).random((int(n), len(keys)))
     x = lo + u * (hi - lo)
@@ -128,8 +179,23 @@ def random_points(bounds: dict[str, tuple[float, float]], n: int, seed: int = 0)
 
 def latin_hypercube_points(bounds: dict[str, tuple[float, float]], n: int,
                            seed: int = 0) -> list[dict]:
-    """``n`` Latin-hypercube samples in the box (``scipy.stats.qmc``, seeded):
-    each parameter's range is cut into ``n`` equal strata, each hit once."""
+    """``n`` Latin-hypercube samples in the box (``scipy.stats.qmc``, seeded).
+
+    Each parameter's range is cut into ``n`` equal strata, each hit once.
+
+    Parameters
+    ----------
+    bounds : dict of path -> (low, high)
+    n : int
+        Number of samples.
+    seed : int
+        Seed of the generator.
+
+    Returns
+    -------
+    list of dict
+        One ``{path: value}`` per sample.
+    """
     from scipy.stats import qmc
     keys, lo, hi = _bounds(bounds)
     u = qmc.LatinHypercube(d=len(keys), seed=seed).random(int(n))

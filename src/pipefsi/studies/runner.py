@@ -30,8 +30,9 @@ from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import ModelError, PipefsiError
+from .._deprecation import renamed
 from ..model import Model
-from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_kind,
+from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_unit_kind,
                      random_points)
 from .tracking import mac_vectors, track
 
@@ -72,10 +73,25 @@ def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping,
                    variant: Callable | None = None) -> dict:
     """One point of a sweep: the variant's analysis, or the error it raised.
 
-    Returns a dict with ``status`` (``"done"`` or ``"failed"``), ``error``
-    and, for ``modes``: ``frequency`` [Hz], ``damping_ratio``, ``kind``,
-    ``shape`` (MAC vectors); for ``frf``: ``response`` (dict location ->
-    complex array).  Runs in worker processes: only picklable values.
+    Runs in worker processes: only picklable values.
+
+    Parameters
+    ----------
+    model : Model
+    values : mapping of path -> float
+        The point.
+    spec : mapping
+        What to compute (a :class:`SweepSpec`).
+    variant : callable(model, values) -> Model, optional
+        Builds the variant instead of ``model.replace``.
+
+    Returns
+    -------
+    dict
+        ``status`` (``"done"`` or ``"failed"``), ``error`` and, for
+        ``modes``: ``frequency`` [Hz], ``damping_ratio``, ``kind``, ``shape``
+        (MAC vectors); for ``frf``: ``response`` (dict location -> complex
+        array).
     """
     from ..analysis import frequency_response, natural_frequencies
     try:
@@ -118,7 +134,7 @@ def _points(model, params, sampling, n, seed, free_names=False):
                 raise ModelError("sweep: with a variant function, give values as numbers")
             kinds[path] = "dimensionless"
             continue
-        kinds[path] = path_kind(path)
+        kinds[path] = path_unit_kind(path)
         try:                                                 # the path exists in this model
             model.replace(path, current_value(model, path))
         except ModelError as exc:
@@ -289,6 +305,19 @@ def add_tracks(ds: xr.Dataset, dim: str | None = None, *, min_mac: float = 0.5) 
     (``dim`` x ``track``) is its frequency along the sweep (NaN where the
     mode is outside the band or the point failed), and ``track_kind`` its
     dominant kind where it first appears.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A modes sweep with MAC shape vectors.
+    dim : str, optional
+        The dimension to follow the modes along.
+    min_mac : float
+        Smallest MAC accepted as the same mode.
+
+    Returns
+    -------
+    xarray.Dataset
     """
     if "shape" not in ds or "frequency" not in ds:
         raise ModelError("add_tracks: needs a modes sweep computed with MAC shape vectors")
@@ -373,6 +402,7 @@ def _executor(workers, scheduler):
     return submit, done, close
 
 
+@renamed(mac_points="points_per_element")
 def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
           analysis: str = "modes", f_max: float | None = None, f_min: float = 0.0,
           max_damping_ratio: float = 0.5, frequencies: Sequence[float] | None = None,
@@ -381,7 +411,7 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
           workers: int | None = None, scheduler=None, output: str | Path | None = None,
           overwrite: bool = False, checkpoint_s: float = 10.0,
           progress: Callable[[int, int], None] | None = None,
-          mac_points: int = 3, track_modes: bool = True,
+          points_per_element: int = 3, track_modes: bool = True,
           variant: Callable[[Model, dict], Model] | None = None) -> xr.Dataset:
     """Evaluate an analysis over many variants of ``model``.
 
@@ -396,9 +426,23 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         ``modes``: :func:`~pipefsi.natural_frequencies` in
         ``[f_min, f_max]`` Hz; ``frf``: :func:`~pipefsi.frequency_response`
         at ``frequencies`` [Hz] for ``excite`` and ``respond``.
+    f_max, f_min : float
+        ``modes``: the band [Hz] (``f_max`` required).
+    max_damping_ratio : float
+        ``modes`` of damped models: largest damping ratio searched for.
+    frequencies : sequence of float
+        ``frf``: frequencies [Hz].
+    excite : str
+        ``frf``: excitation ``NODE:DOF``.
+    respond : str or sequence of str
+        ``frf``: response locations.
     sampling : {"grid", "random", "lhs"}
         Full grid (a dimension per parameter), or ``n`` seeded samples
         (dimension ``point``).
+    n : int
+        ``random`` / ``lhs``: number of samples.
+    seed : int
+        ``random`` / ``lhs``: seed of the samples.
     workers : int, optional
         Local processes (default: all cores; 1 = in this process).
     scheduler : str or distributed.Client, optional
@@ -407,12 +451,15 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         netCDF file written as the sweep goes and read back to resume it.
         An existing file that holds another sweep is not touched unless
         ``overwrite``.
+    overwrite : bool
+        Replace an ``output`` file that holds another sweep.
     checkpoint_s : float
         Longest time between two writes of ``output`` [s].
     progress : callable(done, total), optional
-    mac_points : int
+    points_per_element : int
         Stations per element for the MAC shape vectors (0: no shapes, no
-        tracking).
+        tracking), as in :func:`~pipefsi.studies.mac_vectors`.  The old
+        keyword ``mac_points`` still works, with a ``DeprecationWarning``.
     track_modes : bool
         Add mode tracks by MAC (:func:`add_tracks`) to a modes sweep.
     variant : callable(model, values) -> Model, optional
@@ -434,7 +481,7 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
     if not isinstance(model, Model):
         raise ModelError("sweep: model must be a pipefsi.Model")
     spec = _spec(analysis, f_max, f_min, max_damping_ratio, frequencies, excite, respond,
-                 mac_points)
+                 points_per_element)
     points, grid, kinds = _points(model, dict(params), sampling, n, seed, variant is not None)
     from ..io.modelfile import to_dict
     vname = None if variant is None else f"{getattr(variant, '__module__', '')}." \
@@ -460,7 +507,7 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
             elif not overwrite:
                 raise ModelError(f"{out_path}: exists and holds "
                                  f"{'another sweep' if old is not None else 'something else'}; "
-                                 "not overwritten (use --force, or another output file)")
+                                 "not overwritten (use --overwrite, or another output file)")
 
     todo = [i for i in range(len(points)) if i not in results]
     total = len(points)

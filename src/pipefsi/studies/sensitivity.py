@@ -31,7 +31,8 @@ import numpy as np
 
 from ..errors import ModelError, SolverError
 from ..model import Model
-from .params import SI_UNITS, current_value, path_kind
+from ..units import si_unit
+from .params import current_value, path_unit_kind
 
 if TYPE_CHECKING:   # scipy and xarray are imported where used (start-up time)
     import xarray as xr
@@ -84,6 +85,13 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     rel_step : float
         Relative step of the central difference of the matrices.
 
+    Raises
+    ------
+    ModelError
+        No parameters, no modes, or ``modes`` not a result of
+        :func:`~pipefsi.natural_frequencies` (its
+        :class:`~pipefsi.results.ModesInfo` is missing).
+
     Returns
     -------
     xarray.Dataset
@@ -95,7 +103,8 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
         split eigenvalues in ascending order.
     """
     import xarray as xr
-    from ..analysis import _eigenspaces, _system_for
+    from ..analysis import eigenspaces, modal_system
+    from ..results import modes_info
     params = [str(p) for p in params]
     if not params:
         raise ModelError("sensitivities: give at least one parameter path")
@@ -103,12 +112,10 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     if omega.size == 0:
         raise ModelError("sensitivities: no modes given")
     mult = np.asarray(modes["multiplet"].values).reshape(-1)
-    damped = bool(modes.attrs.get("damped", 0))
-    mdr = float(modes.attrs.get("max_damping_ratio", 0.5))
-    f_max = float(modes.attrs.get("f_max_hz", np.abs(omega).max() / (2 * math.pi)))
-    system = _system_for(model, 2 * math.pi * f_max, damped, mdr)
+    damped = modes_info(modes).damped
+    system = modal_system(model, modes)
     p0 = np.array([current_value(model, p) for p in params])
-    units = [SI_UNITS[path_kind(p)] for p in params]
+    units = [si_unit(path_unit_kind(p)) for p in params]
 
     # difference stencils of G_p: central, or one-sided (second order) where
     # p - h is not allowed (a spring at 0, say); same stations as the base
@@ -133,7 +140,7 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
     rng = np.random.default_rng(7)
     dw = np.zeros((omega.size, len(params)), dtype=complex)
     circle = np.exp(0.5j * math.pi * np.arange(4))
-    for lam, idx, X in _eigenspaces(system, omega, mult, damped):
+    for lam, idx, X in eigenspaces(system, omega, mult, damped):
         k = X.shape[1]
         Y = _left_basis(system.matrix(lam), k, rng)
         r = 1e-4 * max(abs(lam), 1.0)
@@ -175,7 +182,19 @@ def sensitivities(model: Model, modes: xr.Dataset, params: Sequence[str], *,
 
 
 def sensitivity_table(sens: xr.Dataset, *, fmt: str = "{:+.3f}") -> str:
-    """A Table-5-style text table: per mode, the elasticity (p/f) df/dp of each parameter."""
+    """A Table-5-style text table: per mode, the elasticity (p/f) df/dp of each parameter.
+
+    Parameters
+    ----------
+    sens : xarray.Dataset
+        Result of :func:`sensitivities`.
+    fmt : str
+        Format of each elasticity.
+
+    Returns
+    -------
+    str
+    """
     params = [str(p) for p in sens["parameter"].values]
     head = f"{'mode':>4} {'f [Hz]':>10} {'kind':>8}  " + "  ".join(f"{p:>14.14}" for p in params)
     lines = [head, "-" * len(head)]

@@ -85,6 +85,17 @@ def subspace_mac(a: np.ndarray, b: np.ndarray) -> float:
     b : array, shape (q, n)
         Vectors spanning the second space.
 
+    Parameters
+    ----------
+    model : Model
+        The model the modes were computed for.
+    modes : xarray.Dataset
+        Result of :func:`~pipefsi.natural_frequencies`.
+    points_per_element : int
+        Stations per pipe or hose, ends included, as in
+        :func:`~pipefsi.mode_shapes` (default 3 here: enough to tell modes
+        apart, and cheap for sweeps).
+
     Returns
     -------
     float

@@ -28,6 +28,8 @@ EPILOG = """examples:
 def add_parser(sub) -> None:
     """Register ``pipefsi transient`` on the subparsers ``sub``."""
     import argparse
+
+    from ..cli import add_overwrite_option
     t = sub.add_parser("transient", help="time response from rest to a step, impulse, "
                        "half-sine or tabulated excitation",
                        description="Time response from rest (a perturbation about the steady "
@@ -53,7 +55,7 @@ def add_parser(sub) -> None:
     t.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     t.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
     t.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
-    t.add_argument("--force", action="store_true", help="overwrite existing output files")
+    add_overwrite_option(t, "replace existing output files")
 
 
 def _quantity(text: str, unit: str, what: str) -> float:
@@ -153,7 +155,7 @@ def run(args) -> int:
             print(f"{ti:>12.6g} " + " ".join(f"{v[i]:>22.9e}" for v in vals))
     if args.output:
         from ..io.results import save_dataset
-        save_dataset(ds, args.output, overwrite=args.force, csv_table=_csv)
+        save_dataset(ds, args.output, overwrite=args.overwrite, csv_table=_csv)
     if args.plot:
         from .. import plot
         from .plot import time_history
