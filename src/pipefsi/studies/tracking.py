@@ -143,6 +143,8 @@ def multiplets(frequencies: np.ndarray, rtol: float = MULTIPLET_RTOL) -> np.ndar
     ----------
     frequencies : array, shape (n,)
         [Hz]; NaN entries get label -1.
+    rtol : float
+        Relative frequency difference below which two modes share a label.
 
     Returns
     -------
