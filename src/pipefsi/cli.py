@@ -16,9 +16,10 @@ from pathlib import Path
 
 from . import __version__
 from .errors import ModelError, PipefsiError
+from .progress import DelayedProgress, terminal_bar
 from .units import to_si
 
-__all__ = ["main"]
+__all__ = ["main", "DelayedProgress"]
 
 EPILOG = """examples:
   pipefsi check examples/system1.toml
@@ -151,7 +152,7 @@ def _cmd_modes(args) -> int:
     fmin = _freq(args.fmin, "--fmin")
     _check_outputs(args)
     model = load(args.model)
-    bar = DelayedProgress("natural frequencies") if sys.stderr.isatty() else None
+    bar = terminal_bar("natural frequencies", json_output=args.json)
     ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping,
                              progress=bar)
     if bar is not None:
@@ -208,14 +209,15 @@ def _cmd_frf(args) -> int:
     _check_outputs(args)
     model = load(args.model)
     f = np.linspace(fmin, fmax, args.points)
-    progress = _progress if sys.stderr.isatty() and args.points >= 200 else None
+    bar = terminal_bar("frequency response", json_output=args.json, unit="frequencies")
     try:
         ds = frequency_response(model, f, excite=args.excite, respond=args.respond,
-                                progress=progress)
+                                progress=bar)
     except ModelError as exc:
         raise ModelError(f"{args.model}: --excite {args.excite} / --respond: {exc}") from None
-    if progress:
-        sys.stderr.write("\n")
+    finally:
+        if bar is not None:
+            bar.close()
     if args.json:
         print(json.dumps(_frf_json(ds)))
     else:
@@ -231,40 +233,6 @@ def _cmd_frf(args) -> int:
         from . import plot
         plot.save(plot.frf(ds), args.plot)
     return 0
-
-
-class DelayedProgress:
-    """A progress line on stderr that appears only once a run has lasted ``delay`` s.
-
-    Call it as ``progress(done, total)``; :meth:`close` ends the line.
-    """
-
-    def __init__(self, what: str, delay: float = 2.0) -> None:
-        import time
-        self._clock = time.monotonic
-        self._start = self._clock()
-        self._what = what
-        self._delay = delay
-        self._shown = False
-
-    def __call__(self, done: int, total: int) -> None:
-        if self._clock() - self._start < self._delay:
-            return
-        self._shown = True
-        width = 30
-        k = int(width * done / max(total, 1))
-        sys.stderr.write(f"\rpipefsi: {self._what} [{'#' * k}{'.' * (width - k)}] {done}/{total}")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self._shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
-def _progress(done: int, total: int) -> None:
-    sys.stderr.write(f"\rpipefsi: {done}/{total} frequencies")
-    sys.stderr.flush()
 
 
 def _save(args, ds, csv_table) -> None:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
-import time
 
 from ..errors import ModelError
+from ..progress import terminal_bar
 
 __all__ = ["add_parser", "run"]
 
@@ -79,29 +78,6 @@ def add_parser(sub) -> None:
     c.add_argument("--json", action="store_true")
     c.add_argument("-o", "--output", metavar="FILE.toml", help="save the fitted model")
     c.add_argument("--force", action="store_true")
-
-
-class _Bar:
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self.t0 = time.monotonic()
-        self.first = None
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        if self.first is None:
-            self.first = done
-        el = time.monotonic() - self.t0
-        new = done - self.first
-        eta = el / new * (total - done) if new else math.nan
-        w = 30
-        fill = int(w * done / max(total, 1))
-        msg = f"\rpipefsi sweep [{'#' * fill}{'.' * (w - fill)}] {done}/{total} points"
-        if new and done < total:
-            msg += f", about {eta:.0f} s left"
-        sys.stderr.write(msg + ("\n" if done >= total else ""))
-        sys.stderr.flush()
 
 
 def _parse_param(text: str) -> tuple[str, str]:
@@ -273,11 +249,17 @@ def _run_sweep(args) -> int:
             raise ModelError(f"command line: --points must be at least 1, got {args.points}")
         kw = dict(frequencies=np.linspace(fmin, fmax, args.points), excite=args.excite,
                   respond=args.respond)
-    ds = sweep(model, params, analysis=args.analysis, f_max=fmax, f_min=fmin,
-               max_damping_ratio=args.max_damping, sampling=args.sampling, n=args.samples,
-               seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-               output=args.output, overwrite=args.force,
-               progress=_Bar(not args.quiet and not args.json), **kw)
+    bar = terminal_bar("sweep", json_output=args.json, quiet=args.quiet, delay=0.0,
+                       unit="points")
+    try:
+        ds = sweep(model, params, analysis=args.analysis, f_max=fmax, f_min=fmin,
+                   max_damping_ratio=args.max_damping, sampling=args.sampling, n=args.samples,
+                   seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                   output=args.output, overwrite=args.force,
+                   progress=bar, **kw)
+    finally:
+        if bar is not None:
+            bar.close()
     js = _points_json(ds)
     if args.json:
         print(json.dumps(js))

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 from ..errors import ModelError
 
@@ -99,7 +98,8 @@ def _json(ds) -> dict:
 
 def run(args) -> int:
     """Run ``pipefsi transient``; returns the exit status."""
-    from ..cli import _check_outputs, _progress
+    from ..cli import _check_outputs
+    from ..progress import terminal_bar
     from ..io.modelfile import load
     from ..solve.nodal import parse_location
     from .nilt import choose_parameters
@@ -135,15 +135,14 @@ def run(args) -> int:
     amplitude = _quantity(args.amplitude, unit, "--amplitude")
     _check_outputs(args)
     model = load(args.model)
-    n_freq_guess = (2 * t_max / (dt or t_max / 1000.0))
-    progress = _progress if sys.stderr.isatty() and n_freq_guess >= 400 else None
+    progress = terminal_bar("transient", json_output=args.json, unit="frequencies")
     try:
         ds = transient(model, args.excite, signal, args.respond, t_max, dt, amplitude=amplitude,
                        error_target=args.error_target, window=args.window, progress=progress)
     except ModelError as exc:
         raise ModelError(f"{args.model}: --excite {args.excite} / --respond / options: {exc}") from None
-    if progress:
-        sys.stderr.write("\n")
+    if progress is not None:
+        progress.close()
     if args.json:
         print(json.dumps(_json(ds)))
     else:
