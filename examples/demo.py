@@ -28,7 +28,7 @@ def run(model: pf.Model, outdir: Path) -> list[Path]:
     written = []
     for j in range(liq.size):
         p = outdir / f"mode_shape_{int(shapes.mode.values[j])}.png"
-        written.append(plot.save(plot.mode_shape(shapes, j), p))
+        written.append(plot.save(plot.mode_shape(shapes, j, model=model), p))
     written.append(plot.save(plot.layout(model, shapes, 0), outdir / "layout.png"))
     print("mode-shape plots: " + ", ".join(str(p.name) for p in written))
     return written
