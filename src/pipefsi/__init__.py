@@ -27,12 +27,13 @@ _LAZY = {
     "Hose": ".model", "Model": ".model", "Node": ".model", "Pipe": ".model",
     "transient": ".timedomain",
     "calibrate": ".studies", "sensitivities": ".studies", "sweep": ".studies",
+    "report": ".htmlreport",
 }
 
 __all__ = [
     "Fluid", "Material", "Section", "Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model",
     "natural_frequencies", "mode_shapes", "frequency_response", "is_damped", "transient",
-    "sweep", "sensitivities", "calibrate",
+    "sweep", "sensitivities", "calibrate", "report",
     "PipefsiError", "ModelError", "SolverError", "__version__", "io", "plot",
     "studies",
 ]
@@ -42,6 +43,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from .analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
     from .elements.point import Accumulator, Orifice
     from .errors import ModelError, PipefsiError, SolverError
+    from .htmlreport import report
     from .materials import Fluid, Material, Section
     from .model import Hose, Model, Node, Pipe
     from .studies import calibrate, sensitivities, sweep

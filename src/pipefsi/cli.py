@@ -27,6 +27,7 @@ EPILOG = """examples:
   pipefsi modes examples/system1.toml --fmax "1 kHz" --json
   pipefsi frf examples/system1.toml --excite C2:fx --respond ACC:p --respond H1:ux \\
       --fmin 1 --fmax 300 --points 600 -o frf.nc --plot frf.png
+  pipefsi report examples/system1.toml --fmax 300 --excite C2:fx --respond ACC:p -o report.html
 """
 
 
@@ -73,6 +74,22 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
         s.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
+    r = sub.add_parser("report", help="one self-contained HTML report: model, modes, "
+                       "animated 3-D mode shapes, FRF",
+                       description="Write one HTML file (works offline) with the model's tables "
+                       "and 3-D layout, the natural frequencies, the animated mode shapes and, "
+                       "with --excite and --respond, the frequency response.")
+    r.add_argument("model")
+    r.add_argument("--fmax", required=True, help="upper frequency, Hz (or with unit)")
+    r.add_argument("--fmin", default="0", help="lower frequency, Hz (default 0)")
+    r.add_argument("--max-damping", type=float, default=0.5,
+                   help="largest damping ratio searched for (damped models; default 0.5)")
+    r.add_argument("--excite", metavar="NODE:DOF", help="FRF: unit excitation (as for frf)")
+    r.add_argument("--respond", action="append", metavar="LOCATION",
+                   help="FRF: response location; repeat for several")
+    r.add_argument("--points", type=int, default=600, help="FRF: frequencies (default 600)")
+    r.add_argument("-o", "--output", required=True, metavar="FILE.html", help="the report")
+    r.add_argument("--force", action="store_true", help="overwrite an existing report")
     for module in dict.fromkeys(_PLUGINS.values()):   # each module once, in order
         importlib.import_module(module).add_parser(sub)
     return p
@@ -235,6 +252,27 @@ def _cmd_frf(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    import shlex
+
+    from .htmlreport import report
+    fmax = _freq(args.fmax, "--fmax")
+    fmin = _freq(args.fmin, "--fmin")
+    if args.points < 1:
+        raise ModelError(f"command line: --points must be at least 1, got {args.points}")
+    bar = terminal_bar("report", unit="%")
+    try:
+        path = report(args.model, args.output, f_max=fmax, f_min=fmin, excite=args.excite,
+                      respond=args.respond, points=args.points,
+                      max_damping_ratio=args.max_damping, overwrite=args.force,
+                      command=shlex.join(["pipefsi", *sys.argv[1:]]), progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"report: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
 def _save(args, ds, csv_table) -> None:
     if args.output:
         from .io.results import save_dataset
@@ -252,7 +290,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
-    handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf}
+    handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf,
+                "report": _cmd_report}
     handler = handlers.get(args.command) or _plugin(args.command).run
     try:
         return handler(args)
