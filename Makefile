@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow verify bench demo venv clean
+.PHONY: test test-slow verify bench demo venv clean browser readme-screenshot
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -40,7 +40,25 @@ demo: $(STAMP)
 	    --respond H1:ux --fmin 1 --fmax 300 --points 1500 --force \
 	    -o $(DEMO)/frf.nc --plot $(DEMO)/frf.png > /dev/null
 	cd examples && ../$(PY) system1.py ../$(DEMO)
+	$(VENV)/bin/pipefsi report examples/system1.toml --fmax 300 --excite C2:fx \
+	    --respond ACC:p --respond H1:ux --fmin 1 --points 1500 --force -o $(DEMO)/report.html
 	@echo "pipefsi demo: results and plots are in $(CURDIR)/$(DEMO)/"
+	@echo "pipefsi demo: the HTML report (open it in a browser): $(CURDIR)/$(DEMO)/report.html"
+
+# the system Chromium and its driver, for the report's browser test (Debian
+# packages; needs root: without it the test is skipped and says why)
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get install -y chromium chromium-driver >/dev/null 2>&1 || \
+	     (apt-get update >/dev/null 2>&1 && apt-get install -y chromium chromium-driver >/dev/null 2>&1)) \
+	    || echo "make browser: apt-get could not install chromium chromium-driver; the browser test will be skipped"; \
+	else echo "make browser: not root (or no apt-get): cannot install chromium chromium-driver; the browser test will be skipped"; fi
+
+# the README's screenshot of the report, taken by the browser test itself
+readme-screenshot: $(STAMP) browser
+	PIPEFSI_README_SCREENSHOT=docs/img/report_modes.png $(PY) -m pytest -q \
+	    tests/test_report_html.py -k chromium
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -204,6 +204,9 @@ def _write_atomically(out: Path, text: str, overwrite: bool) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        umask = os.umask(0)      # mkstemp makes the file private; a report is to be shared
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         if out.exists() and not overwrite:   # appeared while computing
             raise ModelError(f"{out}: exists; not overwritten (use --force, or overwrite=True)")
         os.replace(tmp, out)

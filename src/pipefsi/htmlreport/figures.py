@@ -240,17 +240,19 @@ def frf_figure(H, modes):
     from plotly.subplots import make_subplots
     fig = make_subplots(rows=2, cols=1, shared_xaxes=True, row_heights=[0.65, 0.35],
                         vertical_spacing=0.05)
+    from plotly.colors import qualitative
     f = H.frequency.values
-    for name in H.data_vars:
+    for k, name in enumerate(H.data_vars):
+        color = qualitative.D3[k % len(qualitative.D3)]     # the same in both panels
         h = H[name].values
         unit = H[name].attrs.get("units", "")
         db = 20 * np.log10(np.maximum(np.abs(h), 1e-300))
         fig.add_trace(go.Scatter(x=f, y=db, mode="lines", name=f"{name} [{unit}]",
-                                 legendgroup=name,
+                                 legendgroup=name, line={"color": color},
                                  hovertemplate="%{x:.4g} Hz: %{y:.2f} dB<extra>" + name
                                  + "</extra>"), row=1, col=1)
         fig.add_trace(go.Scatter(x=f, y=np.degrees(np.angle(h)), mode="lines", name=name,
-                                 legendgroup=name, showlegend=False,
+                                 legendgroup=name, showlegend=False, line={"color": color},
                                  hovertemplate="%{x:.4g} Hz: %{y:.1f} deg<extra>" + name
                                  + "</extra>"), row=2, col=1)
     fn = modes.frequency.values

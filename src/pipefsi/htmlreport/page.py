@@ -179,7 +179,7 @@ def page(*, title: str, model_html: str, layout_fig, modes_html: str, modes_fig,
         parts.append(pio.to_html(frf_fig, include_plotlyjs=False, full_html=False,
                                  div_id="pipefsi-frf", config=cfg))
     parts.append("<h2 id='provenance'>Provenance</h2>")
-    parts.append(_table(["", ""], [[k, v] for k, v in provenance]))
+    parts.append(_table(["item", "value"], [[k, v] for k, v in provenance]))
     body = "\n".join(parts)
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>{_e(title)}</title><style>{_CSS}</style></head>\n<body>\n{body}\n"
