@@ -181,6 +181,8 @@ def test_report_refuses_bad_requests(tmp_path, capsys):
         pf.report(SYSTEM1, tmp_path / "r.txt", f_max=50.0)
     with pytest.raises(pf.ModelError, match="both"):
         pf.report(SYSTEM1, tmp_path / "a.html", f_max=50.0, excite="C2:fx")
+    with pytest.raises(pf.ModelError, match="FRF"):
+        pf.report(SYSTEM1, tmp_path / "a.html", f_max=50.0, frequencies=[1.0, 2.0])
     with pytest.raises(pf.ModelError, match="DOF"):
         pf.report(SYSTEM1, tmp_path / "a.html", f_max=50.0, excite="C2:zz", respond="ACC:p")
     assert not (tmp_path / "a.html").exists()

@@ -141,6 +141,8 @@ def report(model, path: str | Path, *, f_max: float, f_min: float = 0.0,
     if (excite is None) != (respond is None):
         raise ModelError("report: give both an excitation (excite, --excite) and response "
                          "locations (respond, --respond), or neither")
+    if frequencies is not None and excite is None:
+        raise ModelError("report: frequencies are for the FRF; give an excitation and responses")
     if not (isinstance(points, int) and points >= 1):
         raise ModelError(f"report: points must be an integer >= 1, got {points!r}")
     if excite is not None:   # the syntax of the locations, before any computing
