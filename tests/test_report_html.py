@@ -74,12 +74,16 @@ def test_drawing_of_each_kind_of_mode(system1):
     assert not bend.shows_axial and not bend.shows_twist
     # on a straight line along x, "across the line" is perpendicular to x
     assert np.allclose(bend.normal[:, 0], 0.0) and np.allclose(np.linalg.norm(bend.normal, axis=1), 1)
-    # the drawn displacement is EXAGGERATION of the model's extent at its largest
-    i = np.argmax(np.linalg.norm(bend.displacement, axis=1))
-    k = np.linspace(0, 2 * np.pi, 73)
-    drawn = max(np.linalg.norm(bend.deformed(p)[i] - bend.position[i]) for p in k)
-    assert drawn == pytest.approx(0.15 * 2.8, rel=1e-3)   # 73 phases: cos(2.5 deg) > 0.999
-
+    # the largest displacement amplitude is drawn as 15 % of the model's extent
+    # (2.8 m); the real motion Re[u exp(j phase)] of a complex vector u = a + jb
+    # peaks between |u| / sqrt(2) (the mean of |a cos - b sin|^2 over a period
+    # is |u|^2 / 2) and |u| (in phase)
+    amp = np.linalg.norm(bend.displacement, axis=1)
+    assert bend.scale * amp.max() == pytest.approx(0.15 * 2.8, rel=1e-12)
+    i = np.argmax(amp)
+    drawn = max(np.linalg.norm(bend.deformed(p)[i] - bend.position[i])
+                for p in np.linspace(0, 2 * np.pi, 73))
+    assert 0.42 / np.sqrt(2) <= drawn <= 0.42 * (1 + 1e-12)
     for kind in ("lumped", "liquid"):     # modes 5 and 8: axial wall and liquid motion
         d = mode_drawing(model, shapes, _first(modes, kind))
         assert d.has_pressure and d.has_displacement and d.shows_axial
