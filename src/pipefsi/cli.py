@@ -18,9 +18,10 @@ from pathlib import Path
 
 from . import __version__
 from .errors import ModelError, PipefsiError, PipefsiWarning
+from .progress import DelayedProgress, terminal_bar
 from .units import to_si
 
-__all__ = ["main"]
+__all__ = ["main", "DelayedProgress"]
 
 EPILOG = """examples:
   pipefsi check examples/system1.toml
@@ -28,6 +29,7 @@ EPILOG = """examples:
   pipefsi modes examples/system1.toml --fmax "1 kHz" --json
   pipefsi frf examples/system1.toml --excite C2:fx --respond ACC:p --respond H1:ux \\
       --fmin 1 --fmax 300 --points 600 -o frf.nc --plot frf.png
+  pipefsi report examples/system1.toml --fmax 300 --excite C2:fx --respond ACC:p -o report.html
 """
 
 
@@ -114,6 +116,21 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("-o", "--output", metavar="FILE", help="save results (.csv, .json, .nc)")
         s.add_argument("--plot", metavar="FILE", help="save a figure (.png, .pdf, .svg)")
         add_overwrite_option(s, "replace existing output files")
+    r = sub.add_parser("report", help="one self-contained HTML report: model, modes, "
+                       "animated 3-D mode shapes, FRF",
+                       description="Write one HTML file (works offline) with the model's tables "
+                       "and 3-D layout, the natural frequencies, the animated mode shapes and, "
+                       "with --excite and --respond, the frequency response.")
+    r.add_argument("model")
+    r.add_argument("--fmax", required=True, help="upper frequency, Hz (or with unit)")
+    r.add_argument("--fmin", default="0", help="lower frequency, Hz (default 0)")
+    add_damping_option(r, "largest damping ratio searched for (damped models; default 0.5)")
+    r.add_argument("--excite", metavar="NODE:DOF", help="FRF: unit excitation (as for frf)")
+    r.add_argument("--respond", action="append", metavar="LOCATION",
+                   help="FRF: response location; repeat for several")
+    r.add_argument("--points", type=int, default=600, help="FRF: frequencies (default 600)")
+    r.add_argument("-o", "--output", required=True, metavar="FILE.html", help="the report")
+    add_overwrite_option(r, "replace an existing report")
     for module in dict.fromkeys(_PLUGINS.values()):   # each module once, in order
         importlib.import_module(module).add_parser(sub)
     return p
@@ -193,7 +210,7 @@ def _cmd_modes(args) -> int:
     fmin = _freq(args.fmin, "--fmin")
     _check_outputs(args)
     model = load(args.model)
-    bar = DelayedProgress("natural frequencies") if sys.stderr.isatty() else None
+    bar = terminal_bar("natural frequencies", json_output=args.json)
     ds = natural_frequencies(model, f_max=fmax, f_min=fmin, max_damping_ratio=args.max_damping_ratio,
                              progress=bar)
     if bar is not None:
@@ -250,14 +267,15 @@ def _cmd_frf(args) -> int:
     _check_outputs(args)
     model = load(args.model)
     f = np.linspace(fmin, fmax, args.points)
-    progress = _progress if sys.stderr.isatty() and args.points >= 200 else None
+    bar = terminal_bar("frequency response", json_output=args.json, unit="frequencies")
     try:
         ds = frequency_response(model, f, excite=args.excite, respond=args.respond,
-                                progress=progress)
+                                progress=bar)
     except ModelError as exc:
         raise ModelError(f"{args.model}: --excite {args.excite} / --respond: {exc}") from None
-    if progress:
-        sys.stderr.write("\n")
+    finally:
+        if bar is not None:
+            bar.close()
     if args.json:
         print(json.dumps(_frf_json(ds)))
     else:
@@ -275,38 +293,25 @@ def _cmd_frf(args) -> int:
     return 0
 
 
-class DelayedProgress:
-    """A progress line on stderr that appears only once a run has lasted ``delay`` s.
+def _cmd_report(args) -> int:
+    import shlex
 
-    Call it as ``progress(done, total)``; :meth:`close` ends the line.
-    """
-
-    def __init__(self, what: str, delay: float = 2.0) -> None:
-        import time
-        self._clock = time.monotonic
-        self._start = self._clock()
-        self._what = what
-        self._delay = delay
-        self._shown = False
-
-    def __call__(self, done: int, total: int) -> None:
-        if self._clock() - self._start < self._delay:
-            return
-        self._shown = True
-        width = 30
-        k = int(width * done / max(total, 1))
-        sys.stderr.write(f"\rpipefsi: {self._what} [{'#' * k}{'.' * (width - k)}] {done}/{total}")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self._shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
-def _progress(done: int, total: int) -> None:
-    sys.stderr.write(f"\rpipefsi: {done}/{total} frequencies")
-    sys.stderr.flush()
+    from .htmlreport import report
+    fmax = _freq(args.fmax, "--fmax")
+    fmin = _freq(args.fmin, "--fmin")
+    if args.points < 1:
+        raise ModelError(f"command line: --points must be at least 1, got {args.points}")
+    bar = terminal_bar("report", unit="%")
+    try:
+        path = report(args.model, args.output, f_max=fmax, f_min=fmin, excite=args.excite,
+                      respond=args.respond, points=args.points,
+                      max_damping_ratio=args.max_damping_ratio, overwrite=args.overwrite,
+                      command=shlex.join(["pipefsi", *sys.argv[1:]]), progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"report: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
 
 
 def _save(args, ds, csv_table) -> None:
@@ -343,7 +348,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
-    handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf}
+    handlers = {"check": _cmd_check, "modes": _cmd_modes, "frf": _cmd_frf,
+                "report": _cmd_report}
     handler = handlers.get(args.command) or _plugin(args.command).run
     try:
         with _warnings_as_lines():
