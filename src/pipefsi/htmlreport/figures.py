@@ -94,7 +94,7 @@ def layout_figure(model):
     for kind, color, width in (("pipe", "#7f7f7f", 5), ("hose", "#8c564b", 9)):
         xs, ys, zs, text = [], [], [], []
         for el in model.elements:
-            if getattr(el, "kind", "") != kind:
+            if getattr(el, "element_type", "") != kind:
                 continue
             p0, p1 = model.position(el.start), model.position(el.end)
             sec = el.section

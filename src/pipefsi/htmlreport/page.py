@@ -75,7 +75,7 @@ def model_tables(model) -> str:
     rows = []
     for el in model.elements:
         sec = getattr(el, "section", None)
-        rows.append([el.name, getattr(el, "kind", type(el).__name__.lower()), el.start, el.end,
+        rows.append([el.name, getattr(el, "element_type", type(el).__name__.lower()), el.start, el.end,
                      f"{model.length(el.name):.6g}", sec.name if sec is not None else ""])
     out += ["<h3>Elements</h3>", _table(["element", "type", "from", "to", "length [m]",
                                          "section"], rows, {4})]
