@@ -30,18 +30,6 @@ from .errors import ModelError
 __all__ = ["Fluid", "Material", "Section", "cowper_shear_coefficient"]
 
 
-def _positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> float:
-    """A finite number > 0 (or >= 0): for values that have no schema entry."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{owner}: '{name}' must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        need = "a finite number >= 0" if allow_zero else "a finite number > 0"
-        raise ModelError(f"{owner}: '{name}' must be {need}, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True)
 class Fluid:
     """The liquid filling the lines.
