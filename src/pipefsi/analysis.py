@@ -332,8 +332,7 @@ def mode_shapes(model: Model, modes: xr.Dataset, *, points_per_element: int = 20
         S = interpolate(system, states, omega, name, np.array([min(max(s, 0.0), L)]))[:, 0, :]
         el_names.append(name)
         dist.append(s)
-        start = model.position(el.start)
-        pos.append(start + (model.axis(name) * s if isinstance(el, Pipe) else 0.0))
+        pos.append(model.point(name, min(max(s, 0.0), L)))
         st.append(S)
     return shapes_dataset(modes=modes, element=el_names, distance=np.array(dist),
                           position=np.array(pos), states=np.stack(st, axis=1))

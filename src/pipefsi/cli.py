@@ -12,6 +12,7 @@ import argparse
 import contextlib
 import importlib
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -167,9 +168,11 @@ def _cmd_check(args) -> int:
     from .io.modelfile import load
     model = load(args.model)
     n_pipe = sum(1 for e in model.elements if e.element_type in ("pipe", "hose"))
+    bends = [e for e in model.elements if e.element_type == "bend"]
     length = sum(model.length(e.name) for e in model.elements)
     print(f"{args.model}: OK, '{model.name}': {len(model.nodes)} nodes, "
-          f"{len(model.elements)} elements ({n_pipe} pipes/hoses), line length {length:.4g} m")
+          f"{len(model.elements)} elements ({n_pipe} pipes/hoses"
+          + (f", {len(bends)} bends" if bends else "") + f"), line length {length:.4g} m")
     for nd in model.nodes:
         parts = []
         if nd.fixed:
@@ -183,7 +186,21 @@ def _cmd_check(args) -> int:
         if nd.accumulator:
             parts.append("accumulator")
         print(f"  node {nd.name:<8} {' '.join(f'{x:8.4g}' for x in nd.position)}  {'; '.join(parts)}")
+    for el in bends:
+        _print_bend(model, el)
     return 0
+
+
+def _print_bend(model, el) -> None:
+    """One line per bend: radius, angle, arc length and the flexibility factor in use."""
+    R, L = model.radius(el.name), model.length(el.name)
+    k = model.flexibility(el.name)
+    rule = (f" ({el.flexibility_factor}" + (f", mean pressure {el.mean_pressure:g} Pa"
+                                            if el.mean_pressure else "") + ")"
+            if isinstance(el.flexibility_factor, str) else " (default 1: no ovalisation)"
+            if k == 1.0 else "")
+    print(f"  bend {el.name:<8} {el.start} -> {el.end}: radius {R:.4g} m, angle "
+          f"{math.degrees(L / R):.4g} deg, arc {L:.4g} m, flexibility factor {k:.4g}{rule}")
 
 
 def _modes_csv(ds) -> str:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .elements.straight import field_matrix
 from .solve.nodal import NodalSystem, states_between
 from .state import END_DISPLACEMENTS
 
@@ -56,15 +55,16 @@ def interpolate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, elem
         return out
     h = mesh.piece_length
     piece = np.clip((s // h).astype(int), 0, mesh.pieces - 1)
-    Q = mesh.Q
+    Qst = mesh.station_rotations()                    # frames at the stations
+    Qs = mesh.rotations(s)                            # frames at the points
     qd = list(END_DISPLACEMENTS)
     for i in np.unique(piece):
         sel = np.flatnonzero(piece == i)
-        q0 = (states[:, mesh.first_station + i, :] @ Q)[:, qd]   # local: Q^T S per row
-        q1 = (states[:, mesh.first_station + i + 1, :] @ Q)[:, qd]
+        q0 = (states[:, mesh.first_station + i, :] @ Qst[i])[:, qd]   # local: Q^T S per row
+        q1 = (states[:, mesh.first_station + i + 1, :] @ Qst[i + 1])[:, qd]
         Sl = states_between(system, element, np.asarray(omega, dtype=complex), q0, q1, h,
                             np.clip(s[sel] - i * h, 0.0, h))
-        out[:, sel, :] = Sl @ Q.T
+        out[:, sel, :] = np.einsum("kij,nkj->nki", Qs[sel], Sl)
     return out
 
 
@@ -98,13 +98,13 @@ def kinetic_energies(system: NodalSystem, states: np.ndarray, omega: np.ndarray)
             continue
         p = mesh.props
         h = mesh.piece_length
-        Q = mesh.Q
-        # local states at the start of every piece: (n, pieces, 14)
-        Sl0 = states[:, mesh.first_station:mesh.last_station, :] @ Q
+        # local states at the start of every piece (each in its own frame): (n, pieces, 14)
+        Qst = mesh.station_rotations()[:-1]
+        Sl0 = np.einsum("pji,npj->npi", Qst, states[:, mesh.first_station:mesh.last_station, :])
         for q, (x, wgt) in enumerate(zip(_GX, _GW)):
-            key = (id(p), h, q)          # elements of one section and piece length share T
+            key = (id(mesh.kernel), h, q)    # elements of one kernel and piece length share T
             if key not in cache:
-                cache[key] = field_matrix(p, omega, 0.5 * h * (x + 1.0))
+                cache[key] = mesh.kernel.field_matrix(omega, 0.5 * h * (x + 1.0))
             T = cache[key]
             S = np.einsum("nij,npj->npi", T, Sl0)
             uz = S[..., 2]

@@ -22,7 +22,8 @@ from . import schema
 from .materials import Fluid, Section
 from .state import NODE_DOFS
 
-__all__ = ["Node", "Pipe", "Hose", "Orifice", "Accumulator", "Model", "Element"]
+__all__ = ["Node", "Pipe", "Hose", "Bend", "Orifice", "Accumulator", "Model", "Element",
+           "FLEXIBILITY_RULES"]
 
 _POS_TOL = 1e-9  # m: positions closer than this coincide
 _POS_MAX = 1e7   # m: beyond any pipeline (and safe from overflow in lengths)
@@ -188,7 +189,61 @@ class Hose(Pipe):
     element_type: str = field(default="hose", init=False)
 
 
-Element = Pipe | Hose | Orifice
+#: Named flexibility-factor rules of a bend (:func:`pipefsi.elements.bend.flexibility_factor`).
+FLEXIBILITY_RULES = ("B31.3", "B31J")
+
+
+@dataclass(frozen=True)
+class Bend(Pipe):
+    """Constant-radius bend between two nodes, about a centre (docs/bends.md).
+
+    The arc runs from ``start`` to ``end`` about ``center`` the short way
+    (angle below 180 degrees); both nodes must be equidistant from it.
+
+    Parameters
+    ----------
+    name, start, end, section
+        As :class:`Pipe`.
+    center : (3,) sequence of float
+        Centre of curvature [m].
+    flexibility_factor : float or {"B31.3", "B31J"}
+        Factor ``k >= 1`` dividing the bending stiffness (ovalisation of the
+        section), or a rule computing it from the geometry and
+        ``mean_pressure``.  Default 1 (no ovalisation).
+    mean_pressure : float
+        Mean gauge pressure [Pa] for the pressure correction of the rules.
+    """
+
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    flexibility_factor: float | str = 1.0
+    mean_pressure: float = 0.0
+    element_type: str = field(default="bend", init=False)
+
+    def __post_init__(self) -> None:
+        o = f"element '{self.name}'"
+        try:
+            c = tuple(float(x) for x in self.center)
+        except (TypeError, ValueError):
+            raise ModelError(f"{o}: 'center' must be three numbers [x, y, z] in m") from None
+        if len(c) != 3 or not all(math.isfinite(x) for x in c):
+            raise ModelError(f"{o}: 'center' must be three finite numbers [x, y, z] in m")
+        object.__setattr__(self, "center", c)
+        k = self.flexibility_factor
+        if isinstance(k, str):
+            if k not in FLEXIBILITY_RULES:
+                raise ModelError(f"{o}: 'flexibility_factor' must be a number >= 1 or one of "
+                                 f"{', '.join(repr(r) for r in FLEXIBILITY_RULES)}, got {k!r}")
+        else:
+            k = _positive(o, "flexibility_factor", k)
+            if k < 1.0:
+                raise ModelError(f"{o}: 'flexibility_factor' must be >= 1 (a bend is not stiffer "
+                                 f"than its straight pipe), got {k:g}")
+            object.__setattr__(self, "flexibility_factor", k)
+        object.__setattr__(self, "mean_pressure",
+                           _positive(o, "mean_pressure", self.mean_pressure, allow_zero=True))
+
+
+Element = Pipe | Hose | Bend | Orifice
 
 
 class Model:
@@ -226,7 +281,7 @@ class Model:
         self._elements: dict[str, Element] = {}
         for el in elements:
             if not isinstance(el, (Pipe, Orifice)):
-                raise ModelError(f"model: elements must be Pipe, Hose or Orifice objects, "
+                raise ModelError(f"model: elements must be Pipe, Hose, Bend or Orifice objects, "
                                  f"got {type(el).__name__}")
             if el.name in self._elements:
                 raise ModelError(f"element '{el.name}': duplicate element name")
@@ -311,7 +366,8 @@ class Model:
         return np.array(self.node(node).position)
 
     def length(self, element: str) -> float:
-        """Length of ``element`` [m] (0 for an orifice).
+        """Length of ``element`` along its axis [m]: the arc length of a bend, 0 for
+        an orifice.
 
         Parameters
         ----------
@@ -322,10 +378,15 @@ class Model:
         float
         """
         el = self.element(element)
-        return float(np.linalg.norm(self.position(el.end) - self.position(el.start)))
+        chord = float(np.linalg.norm(self.position(el.end) - self.position(el.start)))
+        if isinstance(el, Bend):
+            R = self.radius(element)
+            return R * 2.0 * math.asin(min(1.0, chord / (2.0 * R)))
+        return chord
 
     def axis(self, element: str) -> np.ndarray:
-        """Unit axis of a pipe or hose, from start to end node.
+        """Unit chord of an element, from start to end node (a pipe's axis; for a
+        bend see :meth:`frame`).
 
         Parameters
         ----------
@@ -338,6 +399,69 @@ class Model:
         el = self.element(element)
         d = self.position(el.end) - self.position(el.start)
         return d / np.linalg.norm(d)
+
+    def radius(self, element: str) -> float:
+        """Bend radius [m] (``inf`` for a straight element)."""
+        el = self.element(element)
+        if not isinstance(el, Bend):
+            return math.inf
+        return float(np.linalg.norm(self.position(el.start) - np.array(el.center)))
+
+    def curvature(self, element: str) -> float:
+        """``1 / radius`` [1/m] (0 for a straight element)."""
+        return 1.0 / self.radius(element)
+
+    def flexibility(self, element: str) -> float:
+        """Flexibility factor ``k`` of a line element in use (1 for a straight pipe)."""
+        el = self.element(element)
+        if not isinstance(el, Bend):
+            return 1.0
+        k = el.flexibility_factor
+        if isinstance(k, str):
+            from .elements.bend import flexibility_factor
+            return flexibility_factor(el.section, self.radius(element), el.mean_pressure, k)
+        return float(k)
+
+    def frame(self, element: str, s: float | np.ndarray = 0.0) -> np.ndarray:
+        """Local frame of a line element at arc length ``s`` [m].
+
+        Returns ``(3, 3)`` (or ``s.shape + (3, 3)``): columns ``ex, ey, ez`` in
+        the global frame, ``ez`` the tangent.  A straight element's frame is
+        :func:`pipefsi.state.frame_rotation` of its axis; a bend's is ``ez``
+        the tangent, ``ex`` towards the centre, ``ey`` normal to its plane,
+        turning about ``ey``: ``frame(0) @ ry_rotation(s / R)``.
+        """
+        from .elements.bend import ry_rotation
+        from .state import frame_rotation
+        el = self.element(element)
+        s = np.asarray(s, dtype=float)
+        if not isinstance(el, Bend):
+            R0 = frame_rotation(self.axis(element))
+            return np.broadcast_to(R0, s.shape + (3, 3)).copy()
+        c = np.array(el.center)
+        a = self.position(el.start) - c
+        b = self.position(el.end) - c
+        ah = a / np.linalg.norm(a)
+        nrm = np.cross(a, b)
+        nrm /= np.linalg.norm(nrm)
+        R0 = np.column_stack([-ah, nrm, np.cross(nrm, ah)])
+        return R0 @ ry_rotation(s / self.radius(element))
+
+    def point(self, element: str, s: float | np.ndarray) -> np.ndarray:
+        """Global position [m] at arc length ``s`` along an element, shape ``s.shape + (3,)``."""
+        el = self.element(element)
+        s = np.asarray(s, dtype=float)
+        x0 = self.position(el.start)
+        if isinstance(el, Orifice):
+            return np.broadcast_to(x0, s.shape + (3,)).copy()
+        if not isinstance(el, Bend):
+            return x0 + s[..., None] * self.axis(element)
+        R = self.radius(element)
+        R0 = self.frame(element, 0.0)
+        phi = s / R
+        # x(s) = x0 + R (sin phi ez0 + (1 - cos phi) ex0)
+        return (x0 + R * (np.sin(phi)[..., None] * R0[:, 2]
+                          + (1.0 - np.cos(phi))[..., None] * R0[:, 0]))
 
     def ends(self, node: str) -> list[tuple[str, int]]:
         """Element ends at ``node``.
@@ -400,7 +524,9 @@ class Model:
             ``nodes.NAME.KEY`` (``mass``), ``nodes.NAME.springs.DOF``,
             ``nodes.NAME.dampers.DOF``, ``nodes.NAME.accumulator.KEY``,
             ``elements.NAME.KEY`` (``resistance``, ...; the derived ``length``
-            moves the nodes beyond the element along its axis).  The keys
+            moves the nodes beyond the element along its axis; a bend's derived
+            ``radius`` keeps its start, start tangent and angle and moves its
+            end and the nodes beyond).  The keys
             are those of the parameter schema (:mod:`pipefsi.schema`,
             docs/model-format.md).
         value : float
@@ -448,6 +574,8 @@ class Model:
                 if d <= _POS_TOL:
                     raise ModelError(f"{o}: zero length: nodes {el.start!r} and {el.end!r} "
                                      "are at the same position (a pipe or hose needs length > 0)")
+                if isinstance(el, Bend):
+                    self._validate_bend(el)
         # connectivity
         adj: dict[str, set[str]] = {n: set() for n in self._nodes}
         for el in self._elements.values():
@@ -480,6 +608,25 @@ class Model:
             if nd.accumulator is not None and nd.fluid == "open":
                 raise ModelError(f"node '{nd.name}': an accumulator at an open end (P = 0) has "
                                  "no effect; remove one of them")
+
+    def _validate_bend(self, el: "Bend") -> None:
+        o = f"element '{el.name}'"
+        c = np.array(el.center)
+        a = np.array(self._nodes[el.start].position) - c
+        b = np.array(self._nodes[el.end].position) - c
+        ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        if abs(ra - rb) > 1e-6 * max(ra, rb) + _POS_TOL:
+            raise ModelError(f"{o}: 'center': unequal radii: 'from' node {el.start!r} is {ra:.6g} m and "
+                             f"'to' node {el.end!r} {rb:.6g} m from 'center' (a bend needs both "
+                             "at the same distance)")
+        if ra <= _POS_TOL:
+            raise ModelError(f"{o}: 'center' coincides with node {el.start!r} (radius 0)")
+        cosang = float(a @ b) / (ra * rb)
+        if np.linalg.norm(np.cross(a, b)) <= 1e-9 * ra * rb or cosang < -1.0 + 1e-9:
+            raise ModelError(f"{o}: 'center': the arc angle must be below 180 degrees (its plane is not "
+                             "defined otherwise); split the bend in two")
+        if isinstance(el.flexibility_factor, str):
+            self.flexibility(el.name)   # rule applicable to this geometry (raises otherwise)
 
     def __repr__(self) -> str:
         return (f"Model(name={self._name!r}, {len(self._nodes)} nodes, "

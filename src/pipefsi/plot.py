@@ -161,9 +161,12 @@ def mode_shape(shapes, mode: int = 0, model=None):
 
 def _model_lines(ax, model) -> None:
     for el in model.elements:
-        p0, p1 = model.position(el.start), model.position(el.end)
-        ax.plot(*np.stack([p0, p1]).T, color="0.6" if el.element_type == "pipe" else "tab:brown",
-                lw=3 if el.element_type == "hose" else 1.5, alpha=0.6 if el.element_type == "pipe" else 0.8)
+        # the element's axis (an arc for a bend) through points along it
+        n_pts = 33 if el.element_type == "bend" else 2
+        xyz = model.point(el.name, np.linspace(0.0, model.length(el.name), n_pts))
+        ax.plot(*xyz.T, color="tab:brown" if el.element_type == "hose" else "0.6",
+                lw=3 if el.element_type == "hose" else 1.5,
+                alpha=0.8 if el.element_type == "hose" else 0.6)
     for nd in model.nodes:
         ax.text(*nd.position, nd.name, fontsize=7)
 

@@ -141,7 +141,8 @@ def evaluate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, locatio
                          f"(length {L:.6g} m)")
     S = interpolate(system, states, omega, name, np.array([float(np.clip(s, 0.0, L))]))[:, 0, :]
     if q == "n":
-        e = model.axis(name) if mesh.kind == "line" else np.zeros(3)
+        e = model.frame(name, float(np.clip(s, 0.0, L)))[:, 2] if mesh.kind == "line" \
+            else np.zeros(3)
         Af = mesh.props.Af if mesh.props is not None else 0.0
         return S[:, F] @ e + Af * S[:, P]
     if q == "q":

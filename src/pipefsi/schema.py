@@ -143,7 +143,9 @@ class Parameter:
         ``"vector"`` (three lengths), ``"dofs"`` (list of DOFs),
         ``"dof_table"`` (DOF -> number, kinds by ``dof_unit_kinds``),
         ``"tensor"``, ``"table"`` (a sub-table), ``"reference"`` (the name of
-        another table) or ``"derived"`` (not in the file; a path only).
+        another table), ``"derived"`` (not in the file; a path only) or
+        ``"shorthand"`` (a file key that rewrites the model as it is read, such
+        as a node's ``bend_radius``; no attribute of its own).
     choices : tuple of str
         Allowed texts of a ``"text"`` parameter.
     dof_unit_kinds : (str, str), optional
@@ -248,6 +250,8 @@ OWNERS: dict[str, Owner] = {o.name: o for o in (
           "a gas accumulator on the node defined just above"),
     Owner("element", "[[elements]]", "elements.NAME", "one table per element: the keys of all"),
     Owner("pipe", "[[elements]]", "elements.NAME", "keys of a pipe or hose"),
+    Owner("bend", "[[elements]]", "elements.NAME", "keys of a bend besides those of a pipe "
+          "(docs/bends.md)"),
     Owner("orifice", "[[elements]]", "elements.NAME", "keys of an orifice"),
 )}
 
@@ -341,6 +345,9 @@ PARAMETERS: tuple[Parameter, ...] = (
               '`"closed"` (cap) or `"open"` (reservoir, P = 0); required there, not allowed '
               'elsewhere', form="text", choices=("closed", "open")),
     Parameter("node", "accumulator", None, None, "a `[nodes.accumulator]` table", form="table"),
+    Parameter("node", "bend_radius", "length", None, "corner shorthand: the sharp corner of "
+              "two straight pipes here becomes a tangent arc of this radius (bends `NAME.b1`, "
+              "`NAME.b2`; see below)", form="shorthand", bound=_positive(_LENGTH)),
     # ---------------------------------------------------------- accumulator
     _number("accumulator", "precharge_pressure", "pressure", REQUIRED,
             "gas pre-charge pressure p0 (absolute)",
@@ -370,8 +377,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     _number("accumulator", "mass", "mass", 0.0, "body mass, added to the node",
             _not_negative("a mass is not negative")),
     # ------------------------------------------------------------- elements
-    Parameter("element", "type", None, REQUIRED, '`"pipe"`, `"hose"` or `"orifice"`',
-              form="text", choices=("pipe", "hose", "orifice"), attr="element_type"),
+    Parameter("element", "type", None, REQUIRED, '`"pipe"`, `"hose"`, `"bend"` or `"orifice"`',
+              form="text", choices=("pipe", "hose", "bend", "orifice"), attr="element_type"),
     Parameter("element", "name", None, None, "unique name (used in locations and parameter "
               "paths); default `E1`, `E2`, … by position", form="name"),
     Parameter("element", "from", None, REQUIRED, "start node; the local axis runs from "
@@ -383,6 +390,19 @@ PARAMETERS: tuple[Parameter, ...] = (
               "pipe or hose; a new value moves the nodes beyond the element along its axis",
               form="derived", bound=_positive("a pipe or hose has a length"),
               in_use=None),
+    Parameter("bend", "center", "length", REQUIRED, "centre of the arc `[x, y, z]`; both "
+              "nodes at the same distance from it, angle below 180°", form="vector"),
+    _number("bend", "flexibility_factor", "dimensionless", 1.0,
+            'factor dividing both bending stiffnesses (ovalisation), or `"B31.3"` / `"B31J"`: '
+            "`k = 1.65/h`, `h = T R/r2²`, with the pressure correction from `mean_pressure`; "
+            "a number in parameter paths (the rule's value in use)",
+            Bound(1.0, INF, True, reason="a bend is not stiffer than its straight pipe")),
+    _number("bend", "mean_pressure", "pressure", 0.0,
+            "mean gauge pressure for the flexibility rule's pressure correction",
+            _not_negative("the correction is for internal pressure")),
+    Parameter("bend", "radius", "length", None, "path only (not a file key): the bend radius; "
+              "a new value keeps the start node, start tangent and angle and moves the end "
+              "and the nodes beyond", form="derived", bound=_positive("a bend has a radius")),
     _number("orifice", "resistance", "resistance", None,
             "linear resistance `R`, `P_to = P_from − (R + jωL) Q` — or the operating point",
             _not_negative("a passive orifice dissipates energy"),
@@ -730,7 +750,7 @@ def resolve(path: str) -> Target:
     elif head == "nodes" and len(parts) == 3:
         owners, name = ("node",), parts[1]
     elif head == "elements" and len(parts) == 3:
-        owners, name = ("pipe", "orifice"), parts[1]
+        owners, name = ("pipe", "bend", "orifice"), parts[1]
     if not owners:
         raise ModelError(f"parameter '{path}': unknown path; expected {_PATHS}")
     for o in owners:

@@ -13,6 +13,7 @@ derived ``elements.H1.length``.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -74,6 +75,10 @@ def _objects(model, t: schema.Target) -> list:
         objs = [nd.accumulator]
     else:
         el = model.element(t.name)
+        if t.owner == "bend" and el.element_type != "bend":
+            raise ModelError(f"parameter '{t.path}': element {t.name!r} is "
+                             f"{'an orifice' if isinstance(el, Orifice) else 'a ' + el.element_type}"
+                             f", only a bend has '{t.parameter.key}'")
         if (t.owner == "orifice") != isinstance(el, Orifice):
             what = "an orifice" if isinstance(el, Orifice) else f"a {el.element_type}"
             raise ModelError(f"parameter '{t.path}': element {t.name!r} is {what}, which has no "
@@ -118,6 +123,9 @@ def replace_path(model, path: str, value):
     """
     t = schema.resolve(path)
     if t.parameter.form == "derived":
+        if t.parameter.key == "radius":
+            _objects(model, t)
+            return _bend_radius(model, model.element(t.name), value, path)
         return _set_length(model, t, value)
     objs = _objects(model, t)
     if t.owner == "fluid":
@@ -171,7 +179,10 @@ def value_at(model, path: str) -> float:
     p = t.parameter
     if p.form == "derived":
         _objects(model, t)
-        return float(model.length(t.name))
+        return float(model.radius(t.name) if p.key == "radius" else model.length(t.name))
+    if t.owner == "bend" and p.key == "flexibility_factor":
+        _objects(model, t)
+        return float(model.flexibility(t.name))     # the number in use (also for a rule)
     obj = _objects(model, t)[0]
     if t.dof is not None:
         return float(getattr(obj, p.attr).get(t.dof, 0.0))
@@ -227,3 +238,26 @@ def damping_scaled(model, t: float):
             el = dataclasses.replace(el, section=secs[id(el.section)])
         elements.append(el)
     return model.with_changes(fluid=fluid, nodes=nodes, elements=elements)
+
+
+def _bend_radius(model, el, value, path: str):
+    """A bend with another radius: same start node, start tangent and angle;
+    its centre, end node and everything beyond it move (rigidly, the end
+    tangent keeps its direction)."""
+    if el.element_type != "bend":
+        raise ModelError(f"parameter '{path}': only a bend has a radius")
+    R = float(value)
+    if not (R > 0 and math.isfinite(R)):
+        raise ModelError(f"parameter '{path}': radius must be > 0, got {value!r}")
+    R0, L = model.radius(el.name), model.length(el.name)
+    frame = model.frame(el.name, 0.0)
+    x0 = model.position(el.start)
+    phi = L / R0
+    end = x0 + R * (math.sin(phi) * frame[:, 2] + (1.0 - math.cos(phi)) * frame[:, 0])
+    shift = end - model.position(el.end)
+    far = _far_side(model, el.name)
+    nodes = [dataclasses.replace(n, position=tuple(np.add(n.position, shift)))
+             if n.name in far else n for n in model.nodes]
+    new = dataclasses.replace(el, center=tuple(x0 + R * frame[:, 0]))
+    return model.with_changes(nodes=nodes,
+                              elements=[new if e.name == el.name else e for e in model.elements])

@@ -8,6 +8,7 @@ table and the key, and what is allowed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 import warnings
@@ -20,7 +21,7 @@ from ..elements.point import Accumulator, Orifice
 from .. import schema
 from ..errors import ModelError, PipefsiWarning
 from ..materials import Fluid, Material, Section
-from ..model import Hose, Model, Node, Pipe
+from ..model import FLEXIBILITY_RULES, Bend, Hose, Model, Node, Pipe
 from ..state import NODE_DOFS
 from ..units import to_si
 
@@ -28,6 +29,7 @@ __all__ = ["from_dict", "to_dict", "load", "loads", "save", "dumps", "FORMAT"]
 
 FORMAT = 1
 
+_BEND_ONLY = ("center", "flexibility_factor", "mean_pressure")
 _TOP = ("pipefsi", "fluid", "materials", "sections", "nodes", "elements")
 _TRANSLATIONAL = ("ux", "uy", "uz")
 
@@ -163,11 +165,15 @@ def from_dict(data: dict, source: str = "<model>") -> Model:
     raw_nodes = data.get("nodes", [])
     if not isinstance(raw_nodes, list) or not raw_nodes:
         raise ModelError(f"{source}: [[nodes]] is required: one table per node with name and position")
-    nodes = [_node(ctx, nd, i) for i, nd in enumerate(raw_nodes)]
+    radii = _corner_radii(ctx, raw_nodes)
+    nodes = [_node(ctx, {k: v for k, v in nd.items() if k != "bend_radius"}
+                   if isinstance(nd, dict) else nd, i) for i, nd in enumerate(raw_nodes)]
     raw_els = data.get("elements", [])
     if not isinstance(raw_els, list) or not raw_els:
         raise ModelError(f"{source}: [[elements]] is required: one table per element")
     elements = [_element(ctx, ed, i, sections) for i, ed in enumerate(raw_els)]
+    if radii:
+        nodes, elements = _corner_bends(ctx, nodes, elements, radii)
     return _wrap(ctx, None, lambda: Model(fluid, nodes, elements, name=name))
 
 
@@ -250,7 +256,7 @@ def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
     if not isinstance(name, str) or not name:
         raise ctx.fail(t0, "name", "must be a non-empty string")
     t = f"elements {name}"
-    _check_keys(ctx, ed, _keys("element", "pipe", "orifice"), t)
+    _check_keys(ctx, ed, _keys("element", "pipe", "bend", "orifice"), t)
     etype = _text(ctx, ed, "type", t, allowed=schema.parameter("element", "type").choices,
                   required=True)
     start = _text(ctx, ed, "from", t, required=True)
@@ -260,6 +266,10 @@ def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
         if k in ed and k not in schema.parameters(own):
             raise ctx.fail(t, k, "an orifice has no section" if etype == "orifice"
                            else f"only an orifice has '{k}'")
+    if etype != "bend":
+        for k in _BEND_ONLY:
+            if k in ed:
+                raise ctx.fail(t, k, f"only a bend has '{k}'")
     if etype == "orifice":
         return _wrap(ctx, t, lambda: Orifice(name, start, end,
                                              **_values(ctx, ed, "orifice", t)))
@@ -267,8 +277,114 @@ def _element(ctx: _Ctx, ed: Any, i: int, sections: dict) -> Pipe | Orifice:
     if sec not in sections:
         raise ctx.fail(t, "section", f"unknown section {sec!r}; defined: "
                                      f"{', '.join(sections) or 'none'}")
+    if etype == "bend":
+        return _bend(ctx, ed, t, name, start, end, sections[sec])
     cls = Hose if etype == "hose" else Pipe
     return cls(name, start, end, sections[sec])
+
+
+# ---------------------------------------------------------------- bends
+
+def _bend(ctx: _Ctx, ed: dict, t: str, name: str, start: str, end: str, section) -> Bend:
+    """A ``type = "bend"`` element: ``center`` (required), ``flexibility_factor``
+    (number >= 1, "B31.3" or "B31J"; default 1), ``mean_pressure``."""
+    c = ed.get("center")
+    if not isinstance(c, list) or len(c) != 3:
+        raise ctx.fail(t, "center", "is required for a bend: three coordinates [x, y, z] (m, "
+                                    "or strings with units)")
+    center = tuple(to_si(v, "length", ctx.at(t, f"center[{k}]")) for k, v in enumerate(c))
+    k = ed.get("flexibility_factor", 1.0)
+    if isinstance(k, str):
+        if k not in FLEXIBILITY_RULES:
+            raise ctx.fail(t, "flexibility_factor", "must be a number >= 1 or one of "
+                           f"{', '.join(repr(r) for r in FLEXIBILITY_RULES)}, got {k!r}")
+    else:
+        k = to_si(k, "dimensionless", ctx.at(t, "flexibility_factor"))
+    return _wrap(ctx, t, lambda: Bend(name, start, end, section, center=center,
+                                      flexibility_factor=k,
+                                      mean_pressure=_num(ctx, ed, "mean_pressure", "pressure", t,
+                                                         default=0.0)))
+
+
+def _corner_radii(ctx: _Ctx, raw_nodes: list) -> dict[str, float]:
+    """The ``bend_radius`` of the nodes that carry one [m]."""
+    out = {}
+    for i, nd in enumerate(raw_nodes):
+        if isinstance(nd, dict) and "bend_radius" in nd:
+            t = f"nodes {nd.get('name', f'#{i + 1}')}"
+            r = to_si(nd["bend_radius"], "length", ctx.at(t, "bend_radius"))
+            if not (r > 0 and math.isfinite(r)):
+                raise ctx.fail(t, "bend_radius", f"must be a length > 0, got {nd['bend_radius']!r}")
+            out[nd.get("name")] = r
+    return out
+
+
+def _corner_bends(ctx: _Ctx, nodes: list, elements: list, radii: dict):
+    """Replace each corner with a ``bend_radius`` by a tangent arc.
+
+    Both straight pipes meeting at the corner ``C`` are trimmed by the
+    tangent length ``R tan(alpha/2)`` (``alpha`` the change of direction);
+    the arc is two equal bends ``C.b1``, ``C.b2`` from the tangent points
+    ``C.t1``, ``C.t2`` to the arc's midpoint, where node ``C`` moves with
+    all its properties (supports, masses, loads act at the bend's middle).
+    """
+    nodes = list(nodes)
+    elements = list(elements)
+    pos = {nd.name: np.array(nd.position) for nd in nodes}
+    for cname, R in radii.items():
+        t = f"nodes {cname}"
+        ends = [(j, el) for j, el in enumerate(elements) if cname in (el.start, el.end)]
+        if len(ends) != 2 or not all(type(el) in (Pipe, Hose) for _, el in ends):
+            raise ctx.fail(t, "bend_radius", "a corner with a bend radius must join exactly two "
+                           f"straight pipes, node {cname!r} joins "
+                           f"{', '.join(el.name for _, el in ends) or 'none'}")
+        (j1, e1), (j2, e2) = ends
+        if e1.section is not e2.section:
+            raise ctx.fail(t, "bend_radius", f"the pipes {e1.name!r} and {e2.name!r} at the "
+                           "corner have different sections; the bend needs one")
+        C = pos[cname]
+        far = [e.end if e.start == cname else e.start for e in (e1, e2)]
+        d = [(pos[f] - C) / np.linalg.norm(pos[f] - C) for f in far]
+        cos_t = float(np.clip(d[0] @ d[1], -1.0, 1.0))
+        if cos_t < -1.0 + 1e-9:
+            raise ctx.fail(t, "bend_radius", f"collinear pipes: {e1.name!r} and {e2.name!r} are "
+                           f"in line at {cname!r}, there is no corner to round")
+        theta = math.acos(cos_t)                  # angle between the pipes at the corner
+        alpha = math.pi - theta                   # change of direction
+        tan_len = R * math.tan(0.5 * alpha)
+        for e, f in zip((e1, e2), far):
+            # (a pipe rounded at both ends was trimmed by the first corner already)
+            L = float(np.linalg.norm(pos[f] - C))
+            if tan_len >= L * (1 - 1e-9):
+                raise ctx.fail(t, "bend_radius", f"the arc does not fit the adjacent pipes: "
+                               f"radius {R:g} m needs {tan_len:.6g} m of pipe {e.name!r}, "
+                               f"which has {L:.6g} m")
+        bis = (d[0] + d[1]) / np.linalg.norm(d[0] + d[1])
+        center = C + bis * R / math.sin(0.5 * theta)
+        T1, T2 = C + tan_len * d[0], C + tan_len * d[1]
+        mid = center - bis * R
+        n1, n2 = _fresh(f"{cname}.t1", pos), _fresh(f"{cname}.t2", pos)
+        pos[n1], pos[n2] = T1, T2
+        ci = next(i for i, nd in enumerate(nodes) if nd.name == cname)
+        nodes[ci] = dataclasses.replace(nodes[ci], position=tuple(mid))
+        pos[cname] = mid
+        nodes += [Node(n1, tuple(T1)), Node(n2, tuple(T2))]
+        for j, e, n in ((j1, e1, n1), (j2, e2, n2)):
+            elements[j] = dataclasses.replace(e, start=n if e.start == cname else e.start,
+                                              end=n if e.end == cname else e.end)
+        names = {el.name for el in elements}
+        b1, b2 = _fresh(f"{cname}.b1", names), _fresh(f"{cname}.b2", names)
+        elements += [Bend(b1, n1, cname, e1.section, center=tuple(center)),
+                     Bend(b2, cname, n2, e1.section, center=tuple(center))]
+    return nodes, elements
+
+
+def _fresh(name: str, taken) -> str:
+    out, k = name, 1
+    while out in taken:
+        k += 1
+        out = f"{name}{k}"
+    return out
 
 
 def loads(text: str, source: str = "<string>") -> Model:
@@ -396,6 +512,12 @@ def to_dict(model: Model) -> dict:
             e.update(_written(el, "orifice"))
         else:
             e["section"] = sec_names[id(el.section)]
+            if isinstance(el, Bend):
+                e["center"] = list(el.center)
+                if el.flexibility_factor != 1.0:
+                    e["flexibility_factor"] = el.flexibility_factor
+                if el.mean_pressure:
+                    e["mean_pressure"] = el.mean_pressure
         els.append(e)
     out["elements"] = els
     return out

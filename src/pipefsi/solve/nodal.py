@@ -49,15 +49,15 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..elements.bend import bend_properties, ry_rotation
+from ..elements.line import LineKernel, line_kernel
 from ..elements.point import Orifice
-from ..elements.stiffness import (MAX_PIECE_KL, block_nonzeros, block_segment_stiffness,
-                                  negative_count)
-from ..elements.straight import (END_BLOCKS, LineProperties, end_stiffness_nonzeros,
-                                 field_blocks, line_properties, max_wavenumber)
+from ..elements.stiffness import MAX_PIECE_KL, negative_count
+from ..elements.straight import LineProperties, line_properties
 from ..errors import ModelError
 from ..model import Model, Pipe
 from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
-                     end_rotation, frame_rotation, state_rotation)
+                     end_rotation, state_rotation)
 
 __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "parse_location",
            "effective_restraints"]
@@ -67,9 +67,6 @@ __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "par
 INTERIOR_POINT = (3.0 - math.sqrt(5.0)) / 2.0
 
 _FORCE_DOFS = ("fx", "fy", "fz", "mx", "my", "mz")
-#: positions of the local nonzeros of a straight segment's end stiffness
-_NZ_ROWS, _NZ_COLS = block_nonzeros(END_BLOCKS)
-_NNZ = _NZ_ROWS.size
 
 
 def parse_location(text: str) -> tuple[str, float | None, str]:
@@ -136,9 +133,27 @@ class ElementMesh:
     kind: str                     #: "line" or "orifice"
     first_station: int            #: station index of the start end
     pieces: int                   #: number of equal pieces (1 for an orifice)
-    length: float                 #: [m]
-    Q: np.ndarray                 #: 14x14 local -> global state rotation
+    length: float                 #: [m] (arc length of a bend)
+    Q: np.ndarray                 #: 14x14 local -> global state rotation at the start
     props: LineProperties | None  #: field-equation coefficients (lines only)
+    kernel: LineKernel | None = None  #: field equations (lines only)
+    curvature: float = 0.0        #: 1/R [1/m]: the frame at s is Q(0) turned by s/R about ey
+
+    def rotations(self, s: np.ndarray) -> np.ndarray:
+        """14x14 local -> global state rotations at distances ``s`` [m], ``(k, 14, 14)``."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        if self.curvature == 0.0:
+            return np.broadcast_to(self.Q, s.shape + self.Q.shape)
+        out = np.empty(s.shape + (N_STATE, N_STATE))
+        out[:] = np.eye(N_STATE)
+        R = self.Q[:3, :3] @ ry_rotation(s * self.curvature)
+        for k in range(4):
+            out[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = R
+        return out
+
+    def station_rotations(self) -> np.ndarray:
+        """Rotations at the element's stations, ``(pieces + 1, 14, 14)``."""
+        return self.rotations(np.linspace(0.0, self.length, self.pieces + 1))
 
     @property
     def last_station(self) -> int:
@@ -222,21 +237,21 @@ class NodalSystem:
         old_els, new_els = self.model.elements, model.elements
         if [e.name for e in old_els] != [e.name for e in new_els]:
             raise ValueError("with_values: the models have different elements")
-        key_map: dict[int, int] = {}
-        new._props, new._kmax = {}, {}
-        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
+        key_map: dict[tuple, tuple] = {}
+        new._kernels, new._kmax = {}, {}
+        new_meshes = {}
         for eo, en in zip(old_els, new_els):
+            m = self.meshes[eo.name]
             if isinstance(eo, Pipe):
-                ko, kn = id(eo.section), id(en.section)
+                ko = self._line_key(eo)
+                kn = new._add_kernel(en)
                 if key_map.setdefault(ko, kn) != kn:
                     raise ValueError("with_values: sections are shared differently")
-                if kn not in new._props:
-                    new._props[kn] = line_properties(en.section, model.fluid)
-                    new._kmax[kn] = float(max_wavenumber(new._props[kn], wmax)[0])
+                kern = new._kernels[kn]
+                m = dataclasses.replace(m, props=kern.props, kernel=kern)
+            new_meshes[eo.name] = m
         new._group_keys = [key_map[k] for k in self._group_keys]
-        new.meshes = {name: (dataclasses.replace(m, props=new._props[key_map[id(eo.section)]])
-                             if m.kind == "line" else m)
-                      for (name, m), eo in zip(self.meshes.items(), old_els)}
+        new.meshes = new_meshes
         rows, cols = self._pt_rows, self._pt_cols
         new._pairs = set(self._pairs)
         new._build_points()
@@ -248,23 +263,20 @@ class NodalSystem:
     def _layout_stations(self, stations: str) -> None:
         if stations not in ("pieces", "ends"):
             raise ValueError(f"stations must be 'pieces' or 'ends', got {stations!r}")
-        wmax = np.array([max(self.omega_max, 1e-12)], dtype=complex)
         self.meshes: dict[str, ElementMesh] = {}
-        self._props: dict[int, LineProperties] = {}
-        self._kmax: dict[int, float] = {}
+        self._kernels: dict[tuple, LineKernel] = {}
+        self._kmax: dict[tuple, float] = {}
         st = 0
         for el in self.model.elements:
             if isinstance(el, Pipe):
-                key = id(el.section)
-                if key not in self._props:
-                    self._props[key] = line_properties(el.section, self.model.fluid)
-                    self._kmax[key] = float(max_wavenumber(self._props[key], wmax)[0])
-                props = self._props[key]
+                key = self._add_kernel(el)
+                kern = self._kernels[key]
                 L = self.model.length(el.name)
                 n = max(1, int(math.ceil(self._kmax[key] * L / MAX_PIECE_KL))) \
                     if stations == "pieces" else 1
-                Q = state_rotation(frame_rotation(self.model.axis(el.name)))
-                self.meshes[el.name] = ElementMesh(el.name, "line", st, n, L, Q, props)
+                Q = state_rotation(self.model.frame(el.name, 0.0))
+                self.meshes[el.name] = ElementMesh(el.name, "line", st, n, L, Q, kern.props,
+                                                   kern, kern.curvature)
                 st += n + 1
             else:
                 self.meshes[el.name] = ElementMesh(el.name, "orifice", st, 1, 0.0,
@@ -277,6 +289,24 @@ class NodalSystem:
             self.node_ends[el.start].append((m.first_station, +1))
             self.node_ends[el.end].append((m.last_station, -1))
 
+    def _line_key(self, el) -> tuple:
+        """Key of a line element's field equations: section, curvature, flexibility."""
+        return (id(el.section), self.model.curvature(el.name), self.model.flexibility(el.name))
+
+    def _add_kernel(self, el) -> tuple:
+        """The kernel of line element ``el`` (shared by elements of one key); returns the key."""
+        key = self._line_key(el)
+        if key not in self._kernels:
+            props = bend_properties(line_properties(el.section, self.model.fluid), key[2])
+            kern = line_kernel(props, key[1])
+            self._kernels[key] = kern
+            self._kmax[key] = kern.max_wavenumber(max(self.omega_max, 1e-12))
+        return key
+
+    def kernel(self, element: str) -> LineKernel:
+        """The field equations of line element ``element``."""
+        return self._kernels[self._line_key(self.model.element(element))]
+
     def _set_scales(self) -> None:
         lines = [m for m in self.meshes.values() if m.kind == "line"]
         # the scales of the station-level system (pieces with |lambda| h <= 3)
@@ -285,7 +315,7 @@ class NodalSystem:
             m = self.meshes[el.name]
             if m.kind != "line":
                 continue
-            k = self._kmax[id(el.section)]
+            k = self._kmax[self._line_key(el)]
             hs.append(m.length / max(1, int(math.ceil(k * m.length / MAX_PIECE_KL))))
         h = float(np.median(hs))
         EI = float(np.median([abs(m.props.EI) for m in lines]))
@@ -392,20 +422,21 @@ class NodalSystem:
         for el in model.elements:
             if not isinstance(el, Pipe):
                 continue
-            key = id(el.section)
+            key = self._line_key(el)
             if key not in self._group_keys:
                 self._group_keys.append(key)
             gi = self._group_keys.index(key)
-            Qe = end_rotation(frame_rotation(model.axis(el.name)))
-            Q2 = np.zeros((2 * N_END, 2 * N_END))
-            Q2[:N_END, :N_END] = Qe
-            Q2[N_END:, N_END:] = Qe
-            rk = Q2.tobytes()
-            if rk not in rots:
-                rots[rk] = len(self._rot)
-                self._rot.append(Q2)
             pts = self.points[el.name]
-            for (s0, d0, _, z0), (s1, d1, z1, _) in zip(pts[:-1], pts[1:]):
+            frames = model.frame(el.name, np.array([p[0] for p in pts]))
+            for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
+                # each end in the element's frame at that end (they differ along a bend)
+                Q2 = np.zeros((2 * N_END, 2 * N_END))
+                Q2[:N_END, :N_END] = end_rotation(frames[j])
+                Q2[N_END:, N_END:] = end_rotation(frames[j + 1])
+                rk = Q2.tobytes()
+                if rk not in rots:
+                    rots[rk] = len(self._rot)
+                    self._rot.append(Q2)
                 dofs = np.concatenate([d0[:6], [z0], d1[:6], [z1]])
                 self._segments.append(_Segment(el.name, gi, s0, s1 - s0, dofs, rots[rk]))
         self._rot = np.array(self._rot) if self._rot else np.zeros((0, 14, 14))
@@ -490,32 +521,33 @@ class NodalSystem:
         Returns ``(K (n, k, 14, 14), logdet (n, k))`` (physical units, local
         frame), and with ``count`` the clamped-end counts ``(n, k)``.
         """
-        p = self._props[self._group_keys[group]]
+        kern = self._kernels[self._group_keys[group]]
         kmax = self._kmax[self._group_keys[group]]
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         if omega.size == 0:
             k = np.atleast_1d(lengths).shape[0]
-            shape = (0, k, N_STATE, N_STATE) if dense else (0, k, _NNZ)
+            shape = (0, k, N_STATE, N_STATE) if dense else (0, k, kern.nonzeros[0].size)
             empty = (np.zeros(shape, complex), np.zeros((0, k), complex))
             return empty + ((np.zeros((0, k), np.int64),) if count else ())
         wmax = float(np.max(np.abs(omega)))
         if wmax > self.omega_max * (1 + 1e-9):
-            kmax = max(kmax, float(max_wavenumber(p, np.array([wmax], dtype=complex))[0]))
-        if not dense:   # the compiled closed forms (the NumPy ones are their reference)
-            return end_stiffness_nonzeros(p, omega, lengths, kmax, count=count)
-        return block_segment_stiffness(lambda w, h: field_blocks(p, w, h), END_BLOCKS, omega,
-                                       lengths, kmax, count=count, dense=dense)
+            kmax = max(kmax, kern.max_wavenumber(wmax))
+        return kern.stiffness(omega, lengths, kmax, count=count, dense=dense)
 
     def element_stiffness(self, element: str, omega: np.ndarray, lengths: np.ndarray):
         """Local end stiffness of pieces of ``element`` of the given lengths."""
-        key = id(self.model.element(element).section)
+        key = self._line_key(self.model.element(element))
         return self.segment_stiffness(self._group_keys.index(key), omega, lengths)
 
     def _segment_values(self, omega: np.ndarray, count: bool = False):
         """Local nonzeros of every segment's end stiffness ``(n, n_seg * nnz)``,
         ``sum log D`` and (with ``count``) the sum of the clamped-end counts."""
         n = omega.shape[0]
-        vals = np.empty((n, len(self._segments), _NNZ), dtype=complex)
+        uniform = self._seg_nnz_uniform          # every segment has the same pattern size
+        if uniform:
+            vals = np.empty((n, len(self._segments), uniform), dtype=complex)
+        else:
+            vals = np.empty((n, self._seg_nnz_total), dtype=complex)
         ld = np.zeros(n, dtype=complex)
         J0 = np.zeros(n, dtype=np.int64)
         for gi, Ls in enumerate(self._lengths):
@@ -525,7 +557,11 @@ class NodalSystem:
             ld += res[1][:, li].sum(axis=1)
             if count:
                 J0 += res[2][:, li].sum(axis=1)
-            vals[:, idx] = res[0][:, li]
+            if uniform:
+                vals[:, idx] = res[0][:, li]
+            else:
+                pos = self._seg_offset[idx][:, None] + np.arange(res[0].shape[-1])[None, :]
+                vals[:, pos] = res[0][:, li]
         return vals.reshape(n, -1), ld, J0
 
     def _build_scatter(self) -> None:
@@ -548,31 +584,44 @@ class NodalSystem:
         # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local nonzeros (i, j):
         # per rotation the (a, b, t) triples with Q[a, i] Q[b, j] != 0, then all its segments
         tgt, src, val = [], [], []
-        if self._segments:
-            # candidate (a, b) of each local nonzero (i, j) from the block pattern of
-            # the end rotation (3x3 on u and theta, 1 on zeta); weights Q[a,i] Q[b,j]
-            grp = np.array([0, 0, 0, 1, 1, 1, 2] * 2) + np.repeat([0, 3], 7)
-            members = [np.flatnonzero(grp == g) for g in range(6)]
+        self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
+                                for gi in range(len(self._lengths))]
+        # each segment's local nonzeros (the pattern of its kernel) at an offset
+        nnz = np.zeros(len(self._segments), dtype=np.int64)
+        patterns = [self._kernels[key].nonzeros for key in self._group_keys]
+        for gi, idx in enumerate(self._group_segments):
+            nnz[idx] = patterns[gi][0].size
+        self._seg_offset = np.concatenate([[0], np.cumsum(nnz)[:-1]]).astype(np.int64)
+        self._seg_nnz_total = int(nnz.sum())
+        self._seg_nnz_uniform = int(nnz[0]) if nnz.size and np.all(nnz == nnz[0]) else 0
+        # candidate (a, b) of each local nonzero (i, j) from the block pattern of
+        # the end rotation (3x3 on u and theta, 1 on zeta); weights Q[a,i] Q[b,j]
+        grp = np.array([0, 0, 0, 1, 1, 1, 2] * 2) + np.repeat([0, 3], 7)
+        members = [np.flatnonzero(grp == g) for g in range(6)]
+        for gi, seg_idx in enumerate(self._group_segments):
+            if seg_idx.size == 0:
+                continue
+            nz_rows, nz_cols = patterns[gi]
             aa, bb, tt = [], [], []
-            for t, (i, j) in enumerate(zip(_NZ_ROWS, _NZ_COLS)):
+            for t, (i, j) in enumerate(zip(nz_rows, nz_cols)):
                 A, B = np.meshgrid(members[grp[i]], members[grp[j]], indexing="ij")
                 aa.append(A.ravel())
                 bb.append(B.ravel())
                 tt.append(np.full(A.size, t))
             aa, bb, tt = map(np.concatenate, (aa, bb, tt))
-            ii, jj = _NZ_ROWS[tt], _NZ_COLS[tt]
-            rot = np.array([sg.rot for sg in self._segments])
+            ii, jj = nz_rows[tt], nz_cols[tt]
+            rot = np.array([self._segments[k].rot for k in seg_idx])
             Qs = self._rot[rot]                                            # (m, 14, 14)
             ww = Qs[:, aa, ii] * Qs[:, bb, jj]                             # (m, q)
-            dofs = np.array([sg.dofs for sg in self._segments])            # (m, 14)
+            dofs = np.array([self._segments[k].dofs for k in seg_idx])     # (m, 14)
             ga, gb = dofs[:, aa], dofs[:, bb]
             live = (ga >= 0) & (gb >= 0) & (ww != 0)
-            kk = np.broadcast_to(np.arange(len(self._segments))[:, None], ga.shape)[live]
+            kk = np.broadcast_to(seg_idx[:, None], ga.shape)[live]
             ga, gb, w_ = ga[live], gb[live], ww[live]
             t_ = np.broadcast_to(tt, live.shape)[live]
             br, bc = self.block_of[ga], self.block_of[gb]
             tgt.append(pair_off[br, bc] + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
-            src.append(kk * _NNZ + t_)
+            src.append(self._seg_offset[kk] + t_)
             val.append(w_ * us[ga] * us[gb] / self.force_scale)
         tgt = list(np.concatenate(tgt)) if tgt else []
         src = list(np.concatenate(src)) if src else []
@@ -581,17 +630,14 @@ class NodalSystem:
         def target(r: int, c: int) -> int:
             br, bc = int(self.block_of[r]), int(self.block_of[c])
             return self._pair_off[(br, bc)] + self._pos_in_block[r] * bs[bc] + self._pos_in_block[c]
-        n_seg = len(self._segments)
         for t, (r, c) in enumerate(zip(self._pt_rows, self._pt_cols)):
             tgt.append(target(r, c))
-            src.append(n_seg * _NNZ + t)
+            src.append(self._seg_nnz_total + t)
             val.append(1.0)
-        n_src = n_seg * _NNZ + self._pt_rows.size
+        n_src = self._seg_nnz_total + self._pt_rows.size
         self._scatter = sp.csr_matrix((np.array(val), (np.array(tgt, dtype=np.int64),
                                                        np.array(src, dtype=np.int64))),
                                       shape=(self._flat_size, n_src))
-        self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
-                                for gi in range(len(self._lengths))]
 
     def source_values(self, omega: np.ndarray, logdet: bool = False):
         """The assembly's source values at each frequency, ``(n, n_src)``.
@@ -625,15 +671,21 @@ class NodalSystem:
             coo = self._scatter.tocoo()
             src = coo.col.astype(np.int64)
             n_seg = len(self._segments)
-            base = np.concatenate([[0], np.cumsum([Ls.size * _NNZ for Ls in self._lengths])])
-            seg = np.minimum(src // _NNZ, max(n_seg - 1, 0))
-            is_seg = src < n_seg * _NNZ
+            # each group's pattern size (straight pipes and bends differ)
+            nnz_g = np.array([self._kernels[k].nonzeros[0].size for k in self._group_keys],
+                             dtype=np.int64)
+            base = np.concatenate([[0], np.cumsum([Ls.size * nnz_g[g]
+                                                   for g, Ls in enumerate(self._lengths)])])
+            total = self._seg_nnz_total
+            is_seg = src < total
             if n_seg:
+                seg = np.clip(np.searchsorted(self._seg_offset, src, side="right") - 1, 0, n_seg - 1)
                 grp = np.array([sg.group for sg in self._segments])
-                seg_src = base[grp[seg]] + self._seg_len_idx[seg] * _NNZ + src % _NNZ
+                g = grp[seg]
+                seg_src = base[g] + self._seg_len_idx[seg] * nnz_g[g] + (src - self._seg_offset[seg])
             else:
                 seg_src = src
-            src = np.where(is_seg, seg_src, src - n_seg * _NNZ + base[-1])
+            src = np.where(is_seg, seg_src, src - total + base[-1])
             self._plan = elimination_plan(self.block_unknowns, self._pair_off, self._order,
                                           (coo.row, src, coo.data))
         return self._plan
@@ -843,23 +895,24 @@ class NodalSystem:
 
     def _line_states(self, x, omega, el, s: np.ndarray) -> np.ndarray:
         """Global states at distances ``s`` along line element ``el`` (BVP on each segment)."""
-        Q = self.meshes[el.name].Q
-        Qe = end_rotation(Q[:3, :3])
+        mesh = self.meshes[el.name]
         L = self.model.length(el.name)
         pts = self.points[el.name]
         out = np.empty((x.shape[0], s.shape[0], N_STATE), dtype=complex)
+        Qs = mesh.rotations(s)                                          # (k, 14, 14) at s
         for (a, d0, _, z0), (b, d1, z1, _) in zip(pts[:-1], pts[1:]):
             last = b == L
             sel = np.flatnonzero((s >= a - 1e-12 * L) & ((s < b) | (last & (s <= b + 1e-12 * L))))
             if sel.size == 0:
                 continue
-            q0 = self._values(x, np.concatenate([d0[:6], [z0]])) @ Qe   # local: Qe^T q per row
-            q1 = self._values(x, np.concatenate([d1[:6], [z1]])) @ Qe
+            Qa, Qb = mesh.rotations(np.array([a, b]))                   # the frames at its ends
+            q0 = self._values(x, np.concatenate([d0[:6], [z0]])) @ end_rotation(Qa[:3, :3])
+            q1 = self._values(x, np.concatenate([d1[:6], [z1]])) @ end_rotation(Qb[:3, :3])
             ss = np.clip(s[sel] - a, 0.0, b - a)
             ends = (ss <= 1e-12 * L) | (ss >= (b - a) - 1e-12 * L)
             Sl = (end_states(self, el.name, omega, q0, q1, b - a, ss) if np.all(ends)
                   else states_between(self, el.name, omega, q0, q1, b - a, ss))
-            out[:, sel] = Sl @ Q.T
+            out[:, sel] = np.einsum("kij,nkj->nki", Qs[sel], Sl)
         return out
 
     def _orifice_states(self, out, x, omega, el, prescribed, excitation=None) -> None:
@@ -993,10 +1046,10 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
     if n == 0 or s.size == 0:
         return out
     # cuts: the ends, the points, and equal pieces no longer than h_max in between
-    key = id(system.model.element(element).section)
     wmax = max(float(np.max(np.abs(omega))), 1e-300)
-    kmax = max(system._kmax[key], float(max_wavenumber(system._props[key],
-                                                         np.array([wmax + 0j]))[0]))
+    key = system._line_key(system.model.element(element))
+    kmax = system._kmax[key] if wmax <= system.omega_max \
+        else system.kernel(element).max_wavenumber(wmax)
     h_max = MAX_PIECE_KL / max(kmax, 1e-300)
     eps = 1e-12 * max(length, 1e-300)
     pts = np.unique(np.concatenate([[0.0, length], s]))

@@ -1078,6 +1078,50 @@ CASES: tuple[Case, ...] = (
          "L-shaped line with hose and accumulator, geometry assumed (comment in the file)."),
 )
 
+# bends (pipefsi.verify.bends; models built in Python from the module's data)
+
+
+def _bend_case(fn_name: str):
+    def run(models):
+        from . import bends
+        return getattr(bends, fn_name)()
+    return run
+
+
+def _bend_plot(fn_name: str):
+    def plot(ax, out, models):
+        from . import bends
+        return getattr(bends, fn_name)(ax, out, models)
+    return plot
+
+
+_BEND_SRC = "docs/bends.md; Love, Mathematical Theory of Elasticity, sec. 293-294 (rings)"
+CASES = CASES + (
+    Case("bend_straight_limit", "Bend: R -> inf at a fixed arc length tends to the straight pipe",
+         "verification", _BEND_SRC, (), _bend_case("straight_limit_rows"), _bend_plot("plot_straight_limit"), False,
+         "Clamped-free 2 m bend, R = 100, 1000, 10000 L: frequencies and an FRF against the "
+         "straight pipe; the difference is O((L/R)^2)."),
+    Case("bend_polyline_limit", "Bend: N straight pipes with sharp elbows converge (k = 1)",
+         "verification", _BEND_SRC, (), _bend_case("polyline_rows"), _bend_plot("plot_polyline"), False,
+         "Clamped-free quarter bend R = 1 m against N = 8..128 chords with junction coupling "
+         "at every kink; observed order 2."),
+    Case("bend_closed_ring", "Free closed ring of 8 bends: harmonic exact, thin-ring closed forms",
+         "verification", _BEND_SRC, (), _bend_case("ring_rows"), _bend_plot("plot_ring"), False,
+         "Every mode below 500 Hz against the harmonic solutions of the same equations "
+         "(exact), the thin-ring closed forms within the slenderness correction (and exactly "
+         "in the slender limit of the same equations), and the acoustic ring modes "
+         "n c/(2 pi R), which hold only approximately in a free ring (info)."),
+    Case("bend_flexibility", "Bend flexibility factor: B31.3 worked example, static rotations",
+         "verification", "ASME B31.3-2006 App. D, Table D300 and Note 5 (worked SI example of "
+         "an NPS 28 elbow); Castigliano", (), _bend_case("flexibility_rows"), _bend_plot("plot_flexibility"), True,
+         "h, k, k_p against the printed example; end rotations of a clamped quarter bend "
+         "under in- and out-of-plane end moments against k M L/EI and R pi/4 (1/GJ + k/EI)."),
+    Case("bend_energy", "Bend: power balance and FRF reciprocity", "verification",
+         "docs/bends.md (Hamiltonian field equations)", (), _bend_case("energy_rows"), _bend_plot("plot_energy"), True,
+         "L-line with a flexible bend and a dashpot: input power equals the dashpot's "
+         "dissipation; H(B:fy->D:ux) = H(D:fx->B:uy)."),
+)
+
 
 SEED_STUDIES = "seed_studies"
 

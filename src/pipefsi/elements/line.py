@@ -1,0 +1,122 @@
+"""Line-element kernels: what the solver core needs from a straight pipe or a bend.
+
+A line element has field equations ``dS/ds = A(omega) S`` with ``A``
+constant along its arc length ``s`` in its local frame (fixed for a
+straight pipe, turning with the tangent for a bend).  The solver core
+(:class:`pipefsi.solve.nodal.NodalSystem`) treats both through this one
+interface:
+
+* :meth:`LineKernel.max_wavenumber` -- a bound on ``|lambda|`` (sets the
+  pieces, ``|lambda| h <= 3``);
+* :meth:`LineKernel.stiffness` -- the exact end stiffness, ``log det T12``
+  and the clamped-end counts of segments (:mod:`pipefsi.elements.stiffness`);
+* :attr:`LineKernel.nonzeros` -- the positions its end stiffness fills;
+* :meth:`LineKernel.field_matrix` -- ``T(h)`` of one piece, for states inside
+  a piece (energies, interpolation).
+
+The frame of the element at ``s`` is ``R0 @ ry_rotation(curvature * s)``
+(:meth:`pipefsi.model.Model.frame`), so the stiffness of a segment from
+``s0`` to ``s1`` relates the end states in the frames at ``s0`` and ``s1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bend import BEND_END_BLOCKS, bend_field_matrices, bend_max_wavenumber
+from .stiffness import block_nonzeros, block_segment_stiffness, segment_stiffness
+from .straight import (END_BLOCKS, LineProperties, end_stiffness_nonzeros, field_blocks,
+                       field_matrices, max_wavenumber)
+
+__all__ = ["LineKernel", "StraightKernel", "BendKernel", "line_kernel"]
+
+
+class LineKernel:
+    """Interface of a line element's field equations (see the module docstring)."""
+
+    props: LineProperties
+    curvature: float = 0.0
+
+    @property
+    def nonzeros(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - interface
+        """``(rows, cols)`` of the local end stiffness entries that can be nonzero."""
+        raise NotImplementedError
+
+    def max_wavenumber(self, omega_max: float) -> float:  # pragma: no cover - interface
+        """Bound on ``|lambda|`` [1/m] for ``|omega| <= omega_max``."""
+        raise NotImplementedError
+
+    def field_matrices(self, omega: np.ndarray, lengths: np.ndarray) -> np.ndarray:  # pragma: no cover
+        """Local field matrices ``(n, m, 14, 14)`` of pieces of the given lengths."""
+        raise NotImplementedError
+
+    def stiffness(self, omega: np.ndarray, lengths: np.ndarray, kmax: float, *,
+                  count: bool = False, dense: bool = True):  # pragma: no cover - interface
+        """As :func:`pipefsi.elements.stiffness.segment_stiffness`; with
+        ``dense=False`` ``K`` holds only the entries at :attr:`nonzeros`."""
+        raise NotImplementedError
+
+    def field_matrix(self, omega: np.ndarray, h: float) -> np.ndarray:
+        """Local field matrix ``(n, 14, 14)`` of one piece of length ``h`` [m]."""
+        return self.field_matrices(omega, np.array([h]))[:, 0]
+
+
+@dataclass(frozen=True, eq=False)
+class StraightKernel(LineKernel):
+    """A straight pipe or hose: decoupled blocks in closed form."""
+
+    props: LineProperties
+
+    @property
+    def nonzeros(self):
+        return block_nonzeros(END_BLOCKS)
+
+    def max_wavenumber(self, omega_max: float) -> float:
+        return float(max_wavenumber(self.props, np.array([omega_max], dtype=complex))[0])
+
+    def field_matrices(self, omega, lengths):
+        return field_matrices(self.props, omega, lengths)
+
+    def stiffness(self, omega, lengths, kmax, *, count=False, dense=True):
+        if not dense:   # the compiled closed forms (the NumPy ones are their reference)
+            return end_stiffness_nonzeros(self.props, omega, lengths, kmax, count=count)
+        return block_segment_stiffness(lambda w, h: field_blocks(self.props, w, h), END_BLOCKS,
+                                       omega, lengths, kmax, count=count, dense=dense)
+
+
+@dataclass(frozen=True, eq=False)
+class BendKernel(LineKernel):
+    """A constant-radius bend (:mod:`pipefsi.elements.bend`): in-plane and
+    out-of-plane blocks coupled through the curvature.
+
+    ``props`` carry the flexibility factor already (bending stiffness / k).
+    """
+
+    props: LineProperties
+    curvature: float
+
+    @property
+    def nonzeros(self):
+        return block_nonzeros(BEND_END_BLOCKS)
+
+    def max_wavenumber(self, omega_max: float) -> float:
+        return bend_max_wavenumber(self.props, self.curvature, omega_max)
+
+    def field_matrices(self, omega, lengths):
+        return bend_field_matrices(self.props, self.curvature, omega, lengths)
+
+    def stiffness(self, omega, lengths, kmax, *, count=False, dense=True):
+        res = segment_stiffness(self.field_matrices, omega, lengths, kmax, count=count)
+        if dense:
+            return res
+        r, c = self.nonzeros
+        return (res[0][:, :, r, c],) + tuple(res[1:])
+
+
+def line_kernel(props: LineProperties, curvature: float = 0.0) -> LineKernel:
+    """The kernel of a line with coefficients ``props`` and curvature ``1/R`` [1/m]."""
+    if curvature == 0.0:
+        return StraightKernel(props)
+    return BendKernel(props, float(curvature))
