@@ -362,9 +362,12 @@ def test_transient_step_settles_at_the_static_response_of_a_bend():
 
 
 def test_sweep_paths_of_a_bend():
-    from pipefsi.studies.params import current_value, path_kind
+    from pipefsi import schema
+    from pipefsi.variants import value_at
     m = vb.bend_line_model(1.5, 1.0, flexibility="B31.3")
-    assert path_kind("elements.BEND.radius") == "length"
-    assert path_kind("elements.BEND.flexibility_factor") == "dimensionless"
-    assert current_value(m, "elements.BEND.radius") == pytest.approx(1.5)
-    assert current_value(m, "elements.BEND.flexibility_factor") == m.flexibility("BEND")
+    assert schema.resolve("elements.BEND.radius").unit_kind == "length"
+    assert schema.resolve("elements.BEND.flexibility_factor").unit_kind == "dimensionless"
+    assert value_at(m, "elements.BEND.radius") == pytest.approx(1.5)
+    assert value_at(m, "elements.BEND.flexibility_factor") == m.flexibility("BEND")
+    with pytest.raises(ModelError, match="only a bend"):
+        value_at(vb.bend_line_model(math.inf, 1.0), "elements.P.flexibility_factor")

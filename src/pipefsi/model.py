@@ -234,13 +234,10 @@ class Bend(Pipe):
                 raise ModelError(f"{o}: 'flexibility_factor' must be a number >= 1 or one of "
                                  f"{', '.join(repr(r) for r in FLEXIBILITY_RULES)}, got {k!r}")
         else:
-            k = _positive(o, "flexibility_factor", k)
-            if k < 1.0:
-                raise ModelError(f"{o}: 'flexibility_factor' must be >= 1 (a bend is not stiffer "
-                                 f"than its straight pipe), got {k:g}")
+            k = schema.check_value(o, schema.parameter("bend", "flexibility_factor"), k)
             object.__setattr__(self, "flexibility_factor", k)
-        object.__setattr__(self, "mean_pressure",
-                           _positive(o, "mean_pressure", self.mean_pressure, allow_zero=True))
+        object.__setattr__(self, "mean_pressure", schema.check_value(
+            o, schema.parameter("bend", "mean_pressure"), self.mean_pressure))
 
 
 Element = Pipe | Hose | Bend | Orifice
@@ -254,7 +251,7 @@ class Model:
     fluid : Fluid
         The liquid in every line.
     nodes : iterable of Node
-    elements : iterable of Pipe, Hose or Orifice
+    elements : iterable of Pipe, Hose, Bend or Orifice
     name : str, optional
 
     Raises

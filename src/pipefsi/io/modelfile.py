@@ -302,8 +302,9 @@ def _bend(ctx: _Ctx, ed: dict, t: str, name: str, start: str, end: str, section)
         k = to_si(k, "dimensionless", ctx.at(t, "flexibility_factor"))
     return _wrap(ctx, t, lambda: Bend(name, start, end, section, center=center,
                                       flexibility_factor=k,
-                                      mean_pressure=_num(ctx, ed, "mean_pressure", "pressure", t,
-                                                         default=0.0)))
+                                      mean_pressure=(to_si(ed["mean_pressure"], "pressure",
+                                                           ctx.at(t, "mean_pressure"))
+                                                     if "mean_pressure" in ed else 0.0)))
 
 
 def _corner_radii(ctx: _Ctx, raw_nodes: list) -> dict[str, float]:
