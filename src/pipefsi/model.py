@@ -398,18 +398,36 @@ class Model:
         return d / np.linalg.norm(d)
 
     def radius(self, element: str) -> float:
-        """Bend radius [m] (``inf`` for a straight element)."""
+        """Bend radius [m] (``inf`` for a straight element).
+
+        Parameters
+        ----------
+        element : str
+            Element name.
+        """
         el = self.element(element)
         if not isinstance(el, Bend):
             return math.inf
         return float(np.linalg.norm(self.position(el.start) - np.array(el.center)))
 
     def curvature(self, element: str) -> float:
-        """``1 / radius`` [1/m] (0 for a straight element)."""
+        """``1 / radius`` [1/m] (0 for a straight element).
+
+        Parameters
+        ----------
+        element : str
+            Element name.
+        """
         return 1.0 / self.radius(element)
 
     def flexibility(self, element: str) -> float:
-        """Flexibility factor ``k`` of a line element in use (1 for a straight pipe)."""
+        """Flexibility factor ``k`` of a line element in use (1 for a straight pipe).
+
+        Parameters
+        ----------
+        element : str
+            Element name.
+        """
         el = self.element(element)
         if not isinstance(el, Bend):
             return 1.0
@@ -427,6 +445,13 @@ class Model:
         :func:`pipefsi.state.frame_rotation` of its axis; a bend's is ``ez``
         the tangent, ``ex`` towards the centre, ``ey`` normal to its plane,
         turning about ``ey``: ``frame(0) @ ry_rotation(s / R)``.
+
+        Parameters
+        ----------
+        element : str
+            Element name.
+        s : float or ndarray, optional
+            Arc length from the element's start [m].
         """
         from .elements.bend import ry_rotation
         from .state import frame_rotation
@@ -445,7 +470,15 @@ class Model:
         return R0 @ ry_rotation(s / self.radius(element))
 
     def point(self, element: str, s: float | np.ndarray) -> np.ndarray:
-        """Global position [m] at arc length ``s`` along an element, shape ``s.shape + (3,)``."""
+        """Global position [m] at arc length ``s`` along an element, shape ``s.shape + (3,)``.
+
+        Parameters
+        ----------
+        element : str
+            Element name.
+        s : float or ndarray
+            Arc length from the element's start [m].
+        """
         el = self.element(element)
         s = np.asarray(s, dtype=float)
         x0 = self.position(el.start)
