@@ -5,11 +5,14 @@
 ``SolverError`` means a numerical method could not deliver a verified answer.
 ``RangeWarning`` flags a value that is allowed but outside the usual
 physical range (:mod:`pipefsi.schema` gives the ranges and their reasons).
+``OutputError`` means a result could not be written (a full disk, ...)
+after computing had started; the command line exits with status 1.
 """
 
 from __future__ import annotations
 
-__all__ = ["PipefsiError", "ModelError", "SolverError", "PipefsiWarning", "RangeWarning"]
+__all__ = ["PipefsiError", "ModelError", "SolverError", "OutputError", "PipefsiWarning",
+           "RangeWarning"]
 
 
 class PipefsiError(Exception):
@@ -26,6 +29,10 @@ class ModelError(PipefsiError, ValueError):
 
 class SolverError(PipefsiError, RuntimeError):
     """A numerical method failed to produce a verified result."""
+
+
+class OutputError(PipefsiError, OSError):
+    """A result or checkpoint could not be written; what was written before is kept."""
 
 
 class PipefsiWarning(UserWarning):

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 
-from ..errors import ModelError
+from ..errors import ModelError, OutputError
 from ..progress import terminal_bar
 
 __all__ = ["add_parser", "run"]
@@ -44,6 +45,12 @@ def add_parser(sub) -> None:
     s.add_argument("--workers", type=int, help="local processes (default: all cores)")
     s.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing Dask cluster (tcp://host:port)")
+    s.add_argument("--retries", type=int, default=0, metavar="N",
+                   help="submit a point again up to N times when its worker is lost or its "
+                   "task raised (Dask retries; default 0)")
+    s.add_argument("--checkpoint", type=float, default=10.0, metavar="SECONDS",
+                   help="-o: longest time between two writes of the output (default 10; "
+                   "0 after every point)")
     s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     s.add_argument("-o", "--output", metavar="FILE.nc",
                    help="save (and resume) the sweep in this netCDF file")
@@ -241,6 +248,11 @@ def _run_sweep(args) -> int:
         raise ModelError("command line: --param: each PATH may be given once")
     if args.workers is not None and args.workers < 1:
         raise ModelError(f"command line: --workers must be >= 1, got {args.workers}")
+    if args.retries < 0:
+        raise ModelError(f"command line: --retries must be >= 0, got {args.retries}")
+    if not (args.checkpoint >= 0 and math.isfinite(args.checkpoint)):
+        raise ModelError(f"command line: --checkpoint must be a time >= 0 s, got "
+                         f"{args.checkpoint}")
     if args.plot:
         from pathlib import Path
         if Path(args.plot).exists() and not args.overwrite:
@@ -260,11 +272,18 @@ def _run_sweep(args) -> int:
         ds = sweep(model, params, analysis=args.analysis, f_max=fmax, f_min=fmin,
                    max_damping_ratio=args.max_damping_ratio, sampling=args.sampling, n=args.samples,
                    seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                   output=args.output, overwrite=args.overwrite,
-                   progress=bar, **kw)
+                   retries=args.retries, output=args.output, overwrite=args.overwrite,
+                   checkpoint_s=args.checkpoint, progress=bar, **kw)
+    except OutputError as exc:      # computing had started: exit 1, what was saved is kept
+        print(f"pipefsi: error: {exc}", file=sys.stderr)
+        return 1
     finally:
         if bar is not None:
             bar.close()
+    if args.output:
+        n_eval = int(ds.attrs["n_evaluated"])
+        print(f"pipefsi sweep: {n_eval} points computed, {ds['status'].size - n_eval} read "
+              f"back from {args.output}", file=sys.stderr)
     js = _points_json(ds)
     if args.json:
         print(json.dumps(js))

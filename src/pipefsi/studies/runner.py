@@ -9,16 +9,23 @@ dimension per parameter (named by its path), for a sample one dimension
 Execution is in-process (``workers=1``), on a local process pool (default:
 all cores) or on an existing Dask cluster (``scheduler="tcp://…"`` or a
 ``distributed.Client``).  With ``output=FILE.nc`` the result is written
-there as it grows (atomically, at most every ``checkpoint_s`` seconds and
-at the end); a sweep started again with the same output file and the same
-model, parameters and analysis resumes: finished points are read back,
-not recomputed.  A point whose analysis fails is recorded with its error
-(``status`` = ``"failed"``, ``error`` = the message) and does not stop the
-others.
+there as it grows (atomically: a temporary file in the same directory,
+flushed to disk and renamed over the old one, at most every
+``checkpoint_s`` seconds and at the end); a sweep started again with the
+same output file and the same model, parameters and analysis resumes:
+finished points are read back, not recomputed.  While a sweep runs it holds
+an exclusive lock (``fcntl.flock``) on ``.NAME.nc.lock`` next to the output,
+so a second sweep on the same file is refused; the operating system
+releases the lock when the process ends, however it ends.  A point whose
+analysis fails is recorded with its error (``status`` = ``"failed"``,
+``error`` = the message) and does not stop the others; a point lost with
+its worker process is submitted again up to ``retries`` times.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import json
 import math
@@ -29,8 +36,8 @@ from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ModelError, PipefsiError
 from .._deprecation import renamed
+from ..errors import ModelError, OutputError, PipefsiError
 from ..model import Model
 from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_unit_kind,
                      random_points)
@@ -283,15 +290,120 @@ def _read_back(ds: xr.Dataset, grid, spec) -> dict[int, dict]:
     return out
 
 
+def _tmp_name(path: Path, pid: int | str) -> Path:
+    return path.with_name(f".{path.stem}.tmp{pid}{path.suffix}")
+
+
 def _write(ds: xr.Dataset, path: Path) -> None:
+    """Replace ``path`` by ``ds`` atomically: the old file or the new, never a mix.
+
+    The dataset goes to a temporary file in the same directory (same file
+    system, so the rename is atomic), is flushed to disk (``fsync``) and is
+    renamed over ``path`` (``os.replace``); the directory entry is synced
+    too.  On any error the temporary file is removed and ``path`` is left
+    as it was.
+    """
     from ..io.results import save_dataset
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    tmp = _tmp_name(path, os.getpid())
     try:
         save_dataset(ds, tmp, overwrite=True)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
+        with contextlib.suppress(OSError):       # not every file system syncs directories
+            dfd = os.open(path.parent, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+class _OutputLock:
+    """Exclusive ``flock`` on ``.NAME.lock`` beside an output file.
+
+    ``flock`` locks are released by the kernel when the process ends (even
+    by SIGKILL), so a lock file left behind by a killed run never blocks
+    the next one.  The lock file is removed on release; an acquirer that
+    opened a file another process was removing notices (the inode it locked
+    is no longer the one at the path) and tries again.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.output = path
+        self.path = path.with_name(f".{path.name}.lock")
+        self.fd: int | None = None
+
+    def acquire(self) -> None:
+        import fcntl
+        for _ in range(100):
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise ModelError(f"{self.path.parent}: cannot write the sweep output there "
+                                 f"({exc.strerror})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                os.close(fd)
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise
+                holder = _read_pid(self.path)
+                raise ModelError(f"{self.output}: another sweep "
+                                 f"is writing this file{holder} (lock {self.path.name}); wait for "
+                                 "it to end, or choose another output file") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                self.fd = fd
+                return
+            os.close(fd)                         # removed by its previous holder: again
+        raise ModelError(f"{self.path}: could not take the output lock")
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)                 # still holding it: nobody else has it
+        os.close(self.fd)
+        self.fd = None
+
+    def __enter__(self):
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _read_pid(path: Path) -> str:
+    try:
+        pid = int(path.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return ""
+    return f" (process {pid})"
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse an output path that cannot be written, before any computing."""
+    parent = path.parent
+    if path.is_dir():
+        raise ModelError(f"{path}: is a directory; give a file name ending in .nc")
+    if parent.exists() and not parent.is_dir():
+        raise ModelError(f"{path}: {parent} is not a directory")
+    if not parent.is_dir():
+        raise ModelError(f"{path}: the directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ModelError(f"{path}: the directory {parent} is not writable")
 
 
 # ---------------------------------------------------------------- tracking
@@ -359,8 +471,13 @@ def add_tracks(ds: xr.Dataset, dim: str | None = None, *, min_mac: float = 0.5) 
 
 
 # ---------------------------------------------------------------- execution
-def _executor(workers, scheduler):
-    """(submit, as_completed, shutdown) for the chosen backend."""
+def _executor(workers, scheduler, retries=0):
+    """(submit, as_completed, shutdown) for the chosen backend.
+
+    On Dask, ``retries`` is passed to ``Client.submit``: the scheduler runs
+    a task again when it raised; a task whose worker died is rescheduled by
+    Dask itself (up to ``distributed.scheduler.allowed-failures`` times).
+    """
     if scheduler is not None:
         try:
             from distributed import Client, as_completed
@@ -377,7 +494,7 @@ def _executor(workers, scheduler):
                                  f"{exc}") from None
 
         def submit(*a):
-            return client.submit(evaluate_point, *a, pure=False)
+            return client.submit(evaluate_point, *a, pure=False, retries=retries)
 
         def done(futs):
             for fut in as_completed(futs):
@@ -408,8 +525,8 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
           max_damping_ratio: float = 0.5, frequencies: Sequence[float] | None = None,
           excite: str | None = None, respond: str | Sequence[str] | None = None,
           sampling: str = "grid", n: int | None = None, seed: int = 0,
-          workers: int | None = None, scheduler=None, output: str | Path | None = None,
-          overwrite: bool = False, checkpoint_s: float = 10.0,
+          workers: int | None = None, scheduler=None, retries: int = 0,
+          output: str | Path | None = None, overwrite: bool = False, checkpoint_s: float = 10.0,
           progress: Callable[[int, int], None] | None = None,
           points_per_element: int = 3, track_modes: bool = True,
           variant: Callable[[Model, dict], Model] | None = None) -> xr.Dataset:
@@ -447,14 +564,22 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         Local processes (default: all cores; 1 = in this process).
     scheduler : str or distributed.Client, optional
         Run on an existing Dask cluster instead (address ``tcp://host:port``).
+    retries : int
+        How many more times a point is submitted when its execution raised
+        (on Dask: ``Client.submit(retries=...)``) or its worker process was
+        lost (local pool: the lost points go to a fresh pool).  A point whose
+        analysis fails is not retried: it is recorded as ``failed``.
     output : path, optional
         netCDF file written as the sweep goes and read back to resume it.
         An existing file that holds another sweep is not touched unless
-        ``overwrite``.
+        ``overwrite``.  Its directory must be writable (checked before any
+        computing); a second sweep on the same file while this one runs is
+        refused (:class:`~pipefsi.errors.ModelError`).
     overwrite : bool
         Replace an ``output`` file that holds another sweep.
     checkpoint_s : float
-        Longest time between two writes of ``output`` [s].
+        Longest time between two writes of ``output`` [s] (0: after every
+        point).
     progress : callable(done, total), optional
     points_per_element : int
         Stations per element for the MAC shape vectors (0: no shapes, no
@@ -476,7 +601,17 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
         a point's mode count), ``n_modes``, ``shape``, ``status``, ``error``
         and with tracking ``mode_track``, ``tracked_frequency``, ``track_kind``;
         for ``frf`` one complex variable per response (… x ``frequency``).
-        Attributes record the model, the analysis and the failures.
+        Attributes record the model, the analysis, the failures
+        (``n_failed``) and how many points this call computed
+        (``n_evaluated``; the others were read back from ``output``).
+
+    Raises
+    ------
+    ModelError
+        Invalid request, an output that cannot be written or is in use.
+    OutputError
+        A checkpoint could not be written (disk full, ...): the sweep stops,
+        the previous checkpoint is kept.
     """
     if not isinstance(model, Model):
         raise ModelError("sweep: model must be a pipefsi.Model")
@@ -494,33 +629,95 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
              "seed": int(seed), "sweep_id": digest,
              "spec": json.dumps(spec, sort_keys=True)}
 
-    results: dict[int, dict] = {}
+    if int(retries) < 0:
+        raise ModelError(f"sweep: retries must be >= 0, got {retries}")
     out_path = Path(output) if output is not None else None
     if out_path is not None:
         if out_path.suffix != ".nc":
             raise ModelError(f"{out_path}: a sweep is saved as netCDF (.nc)")
-        if out_path.exists():
-            old = _open_existing(out_path)
-            if old is not None and old.attrs.get("sweep_id") == digest:
-                results = {i: r for i, r in _read_back(old, grid, spec).items()
-                           if r["status"] == "done"}     # failed points are tried again
-            elif not overwrite:
-                raise ModelError(f"{out_path}: exists and holds "
-                                 f"{'another sweep' if old is not None else 'something else'}; "
-                                 "not overwritten (use --overwrite, or another output file)")
+        _check_writable(out_path)
+    lock = _OutputLock(out_path) if out_path is not None else contextlib.nullcontext()
+    with lock:
+        if out_path is not None:
+            for stale in out_path.parent.glob(_tmp_name(out_path, "*").name):
+                with contextlib.suppress(OSError):   # left by a killed run; we hold the lock
+                    stale.unlink()
+        results = _resume(out_path, digest, grid, spec, overwrite)
+        n_read = len(results)
+        _run_points(model, points, spec, variant, results, workers, scheduler, int(retries),
+                    progress, _Checkpoint(out_path, checkpoint_s,
+                                          lambda: _build(points, grid, kinds, spec, results,
+                                                         attrs), n_read))
+        failed = sorted(i for i, r in results.items() if r["status"] == "failed")
+        attrs["n_failed"] = len(failed)
+        attrs["n_evaluated"] = len(results) - n_read
+        ds = _build(points, grid, kinds, spec, results, attrs)
+        if spec["analysis"] == "modes" and track_modes and "shape" in ds:
+            ds = add_tracks(ds)
+        if out_path is not None:
+            _save_final(ds, out_path, results, len(points))
+    return ds
 
+
+def _resume(out_path, digest, grid, spec, overwrite) -> dict[int, dict]:
+    """Points already done in ``out_path`` (a sweep with the same fingerprint)."""
+    if out_path is None or not out_path.exists():
+        return {}
+    old = _open_existing(out_path)
+    if old is not None and old.attrs.get("sweep_id") == digest:
+        return {i: r for i, r in _read_back(old, grid, spec).items()
+                if r["status"] == "done"}     # failed points are tried again
+    if not overwrite:
+        raise ModelError(f"{out_path}: exists and holds "
+                         f"{'another sweep' if old is not None else 'something else'}; "
+                         "not overwritten (use --overwrite, or another output file)")
+    return {}
+
+
+class _Checkpoint:
+    """Writes the growing result at most every ``interval`` seconds."""
+
+    def __init__(self, path, interval, build, n_read):
+        self.path, self.interval, self.build = path, float(interval), build
+        self.last = time.monotonic()
+        self.broken = False
+        self.saved = n_read          # points in the file as it is now
+
+    def __call__(self, results, total, final=False) -> None:
+        if self.path is None or self.broken:
+            return
+        if final or time.monotonic() - self.last >= self.interval:
+            n = len(results)
+            try:
+                _write(self.build(), self.path)
+            except OSError as exc:
+                self.broken = True
+                raise OutputError(_write_failure(self.path, exc, self.saved, total)) from None
+            self.saved = n
+            self.last = time.monotonic()
+
+
+def _write_failure(path, exc, saved, total) -> str:
+    kept = (f"the previous checkpoint ({saved} of {total} points done) is kept"
+            if path.exists() else "no checkpoint was written")
+    return (f"{path}: checkpoint not written ({exc.strerror or exc}); the sweep stopped, "
+            f"{kept}; free space and run the same command again to resume")
+
+
+def _save_final(ds, out_path, results, total) -> None:
+    try:
+        _write(ds, out_path)
+    except OSError as exc:
+        raise OutputError(_write_failure(out_path, exc, len(results), total)) from None
+
+
+def _run_points(model, points, spec, variant, results, workers, scheduler, retries,
+                progress, checkpoint) -> None:
+    """Evaluate the points not in ``results`` (filled in place), checkpointing."""
     todo = [i for i in range(len(points)) if i not in results]
     total = len(points)
     if progress:
         progress(total - len(todo), total)
-    last = time.monotonic()
-
-    def flush(final=False):
-        nonlocal last
-        if out_path is not None and (final or time.monotonic() - last >= checkpoint_s):
-            _write(_build(points, grid, kinds, spec, results, attrs), out_path)
-            last = time.monotonic()
-
     workers = os.cpu_count() or 1 if workers is None else int(workers)
     try:
         if scheduler is None and (workers <= 1 or len(todo) <= 1):
@@ -528,32 +725,41 @@ def sweep(model: Model, params: Mapping[str, Sequence[float] | str], *,
                 results[i] = evaluate_point(model, points[i], spec, variant)
                 if progress:
                     progress(len(results), total)
-                flush()
-        elif todo:
-            submit, completed, close = _executor(workers, scheduler)
-            try:
-                futs = {submit(model, points[i], spec, variant): i for i in todo}
-                for fut in completed(list(futs)):
-                    i = futs[fut]
-                    try:
-                        results[i] = fut.result()
-                    except Exception as exc:  # noqa: BLE001 - a worker died
-                        results[i] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-                    if progress:
-                        progress(len(results), total)
-                    flush()
-            finally:
-                close()
+                checkpoint(results, total)
+            return
+        for attempt in range(retries + 1):
+            if not todo:
+                break
+            lost = _run_round(model, points, spec, variant, results, todo, workers, scheduler,
+                              retries, progress, checkpoint, last=attempt == retries)
+            todo = lost
     finally:
-        flush(final=True)   # also on KeyboardInterrupt: what is done is kept
-    failed = sorted(i for i, r in results.items() if r["status"] == "failed")
-    attrs["n_failed"] = len(failed)
-    ds = _build(points, grid, kinds, spec, results, attrs)
-    if spec["analysis"] == "modes" and track_modes and "shape" in ds:
-        ds = add_tracks(ds)
-    if out_path is not None:
-        _write(ds, out_path)
-    return ds
+        checkpoint(results, total, final=True)   # also on KeyboardInterrupt: what is done is kept
+
+
+def _run_round(model, points, spec, variant, results, todo, workers, scheduler, retries,
+               progress, checkpoint, last) -> list[int]:
+    """One pass over ``todo`` on a pool; returns the points lost with a worker."""
+    total = len(points)
+    submit, completed, close = _executor(workers, scheduler, retries)
+    lost = []
+    try:
+        futs = {submit(model, points[i], spec, variant): i for i in todo}
+        for fut in completed(list(futs)):
+            i = futs[fut]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker died (evaluate_point never raises)
+                if scheduler is None and not last:
+                    lost.append(i)                # a fresh pool tries it again
+                    continue
+                results[i] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            if progress:
+                progress(len(results), total)
+            checkpoint(results, total)
+    finally:
+        close()
+    return lost
 
 
 def _open_existing(path: Path) -> xr.Dataset | None:

@@ -1,0 +1,304 @@
+"""Faults a long sweep must survive (docs/reliability.md, "Faults").
+
+* a Dask worker process killed in the middle of a sweep (the OS process,
+  by pid): every point completes and equals an undisturbed run;
+* a local-pool worker that dies: its points go to a fresh pool (``retries``);
+* ``pipefsi sweep`` killed by SIGKILL at random moments, several times: the
+  output is always a complete, readable checkpoint, and the rerun computes
+  only the missing points;
+* an output that cannot be written is refused before any computing; a disk
+  that fills during a checkpoint keeps the previous checkpoint and exits 1;
+* two sweeps on the same output file: the second is refused, and a lock
+  left by a killed run does not block the next one.
+
+The reference of every "equals" is the same sweep run undisturbed in this
+process; the values are then bit-identical (the same code on the same
+inputs), so the comparisons are exact.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pipefsi as pf
+from pipefsi.cli import main
+from pipefsi.errors import ModelError, OutputError
+from pipefsi.io import results as results_io
+from pipefsi.io.results import load_dataset
+from pipefsi.studies import runner, sweep
+
+DATA = Path(__file__).parent / "data"
+COLUMN = DATA / "sweep_column.toml"
+PARAM = "sections.tube.wave_speed"
+F_MAX = 300.0     # Hz: two clamped-clamped bending pairs; ~0.2 s a point
+
+
+@pytest.fixture(scope="module")
+def column():
+    return pf.io.load(COLUMN)
+
+
+def _speeds(n):
+    return list(np.linspace(900.0, 1200.0, n))
+
+
+def _cli(out, n, *extra):
+    return [sys.executable, "-m", "pipefsi", "sweep", str(COLUMN), "--param",
+            f"{PARAM}=900:1200:{n}", "--fmax", str(F_MAX), "--workers", "1", "--quiet",
+            "-o", str(out), *extra]
+
+
+def _env():
+    env = dict(os.environ)
+    src = str(Path(pf.__file__).parents[1])
+    env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _assert_same(a, b):
+    np.testing.assert_array_equal(a["frequency"].values, b["frequency"].values)
+    np.testing.assert_array_equal(a["damping_ratio"].values, b["damping_ratio"].values)
+    np.testing.assert_array_equal(a["status"].values, b["status"].values)
+
+
+# ----------------------------------------------------------------- lost workers
+@pytest.mark.slow
+def test_dask_worker_killed_mid_sweep(column):
+    """Kill one of two LocalCluster worker processes (SIGKILL by pid) once a
+    quarter of the points are done; Dask reschedules its tasks, the nanny
+    restarts it, and the sweep returns every point, equal to an undisturbed run."""
+    distributed = pytest.importorskip("distributed")
+    c = _speeds(12)
+    killed = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        pids = client.run(os.getpid)              # worker address -> OS pid
+
+        def kill_one(done, total):
+            if done == 3 and not killed:
+                pid = sorted(pids.values())[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        a = sweep(column, {PARAM: c}, f_max=F_MAX, scheduler=client, retries=2,
+                  progress=kill_one)
+        after = set(client.run(os.getpid).values())
+    assert killed and killed[0] not in after      # the process really died
+    assert list(a["status"].values) == ["done"] * 12
+    b = sweep(column, {PARAM: c}, f_max=F_MAX, workers=1)
+    _assert_same(a, b)
+
+
+def _die_once(model, values):
+    """A variant whose first evaluation kills its worker process (a lost worker)."""
+    marker = Path(os.environ["PIPEFSI_TEST_MARKER"])
+    if values["x"] == 2.0 and not marker.exists():
+        marker.write_text("died")
+        os._exit(1)
+    return model.replace(PARAM, 900.0 + 100.0 * values["x"])
+
+
+@pytest.mark.slow
+def test_local_pool_worker_lost_is_retried(column, tmp_path, monkeypatch):
+    """A worker of the process pool dies (os._exit) on one point: with
+    retries=1 the lost points run in a fresh pool and all complete; with
+    retries=0 they are recorded as failed (and retried by the next run)."""
+    monkeypatch.setenv("PIPEFSI_TEST_MARKER", str(tmp_path / "marker"))
+    xs = {"x": [0.0, 1.0, 2.0, 3.0]}
+    a = sweep(column, xs, f_max=F_MAX, workers=2, retries=1, variant=_die_once)
+    assert list(a["status"].values) == ["done"] * 4
+    b = sweep(column, xs, f_max=F_MAX, workers=1, variant=_die_once)
+    _assert_same(a, b)
+    (tmp_path / "marker").unlink()
+    c = sweep(column, xs, f_max=F_MAX, workers=2, retries=0, variant=_die_once)
+    st = list(c["status"].values)
+    assert st[2] == "failed" and "Broken" in str(c["error"].values[2])
+
+
+def test_retries_must_be_a_count(column, capsys):
+    with pytest.raises(ModelError, match="retries must be >= 0"):
+        sweep(column, {PARAM: [900.0]}, f_max=F_MAX, retries=-1)
+    assert main(["sweep", str(COLUMN), "--param", f"{PARAM}=900,1000", "--fmax", "300",
+                 "--retries", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--retries must be >= 0" in err[0]
+
+
+# ----------------------------------------------------------------- killed runs
+def test_sigkill_at_random_moments_never_corrupts_and_resume_computes_only_the_rest(
+        column, tmp_path):
+    """SIGKILL ``pipefsi sweep -o`` (a real subprocess, checkpoint after every
+    point) at 4 seeded random moments; after each kill the output is absent
+    or a complete readable sweep whose points are each done or pending, and
+    the stale lock and temporary files do not stop the next run.  The final
+    run reports computing exactly the points that were still pending."""
+    n = 10
+    out = tmp_path / "sweep.nc"
+    rng = random.Random(17)
+    history = []
+    for trial in range(4):
+        proc = subprocess.Popen(_cli(out, n, "--checkpoint", "0"), env=_env(),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.7, 2.4))          # start-up is ~0.7 s, a point ~0.2 s
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if out.exists():
+            part = load_dataset(out)               # never half written: it reads back whole
+            st = [str(s) for s in part["status"].values]
+            assert set(st) <= {"done", "pending"} and len(st) == n
+            done = np.array(st) == "done"
+            assert np.all(np.isfinite(part["frequency"].values[done, :4]))
+            history.append(int(done.sum()))
+    assert history == sorted(history)              # checkpoints only ever grow
+    pending = n - (history[-1] if history else 0)
+    fin = subprocess.run(_cli(out, n), env=_env(), capture_output=True, text=True,
+                         timeout=300)
+    assert fin.returncode == 0, fin.stderr
+    assert f"{pending} points computed, {n - pending} read back" in fin.stderr
+    assert not list(tmp_path.glob(".sweep.tmp*"))  # temporary files of killed runs removed
+    fresh = sweep(column, {PARAM: _speeds(n)}, f_max=F_MAX, workers=1)
+    _assert_same(load_dataset(out), fresh)
+
+
+# ----------------------------------------------------------------- outputs
+def _counting(monkeypatch):
+    calls = []
+    real = runner.evaluate_point
+
+    def counting(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+    monkeypatch.setattr(runner, "evaluate_point", counting)
+    return calls
+
+
+def test_unwritable_output_refused_before_computing(tmp_path, monkeypatch, capsys):
+    """Exit 2 and one line, and no point computed, for an output in a
+    read-only directory (mode 555; as root, whom modes do not stop, /proc,
+    where nobody may create a file), a missing directory, a directory, and
+    a path through a regular file."""
+    calls = _counting(monkeypatch)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    (tmp_path / "d.nc").mkdir()
+    (tmp_path / "plain").write_text("")
+    root = hasattr(os, "geteuid") and os.geteuid() == 0
+    cases = [(tmp_path / "missing" / "s.nc", "does not exist"),
+             (tmp_path / "d.nc", "is a directory"),
+             (tmp_path / "plain" / "s.nc", "is not a directory")]
+    if not root:
+        cases.append((ro / "s.nc", "is not writable"))
+    if Path("/proc/self").is_dir():
+        cases.append((Path("/proc/pipefsi-test.nc"), "cannot write the sweep output there"))
+    try:
+        for target, why in cases:
+            rc = main(["sweep", str(COLUMN), "--param", f"{PARAM}=900,1000", "--fmax", "300",
+                       "--workers", "1", "-o", str(target)])
+            err = capsys.readouterr().err.strip().splitlines()
+            assert rc == 2 and len(err) == 1 and why in err[0], err
+        assert calls == []                          # refused before any point was computed
+    finally:
+        ro.chmod(0o755)
+
+
+def test_full_disk_keeps_previous_checkpoint_and_exits_1(column, tmp_path, monkeypatch,
+                                                          capsys):
+    """The third checkpoint write fails with ENOSPC after writing part of its
+    temporary file: the sweep stops with exit 1 and one line, the file holds
+    the second checkpoint intact, no temporary file is left, and the rerun
+    resumes from it."""
+    out = tmp_path / "s.nc"
+    real = results_io.save_dataset
+    writes = []
+
+    def filling(ds, path, **kw):
+        writes.append(path)
+        if len(writes) == 3:
+            Path(path).write_bytes(b"CDF\x01 partial")     # the disk fills mid-write
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        return real(ds, path, **kw)
+    monkeypatch.setattr(results_io, "save_dataset", filling)
+    args = ["sweep", str(COLUMN), "--param", f"{PARAM}=900:1200:5", "--fmax", "300",
+            "--workers", "1", "--checkpoint", "0", "--quiet", "-o", str(out)]
+    rc = main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1 and len(err) == 1, err
+    assert "checkpoint not written (No space left on device)" in err[0]
+    assert "the previous checkpoint (2 of 5 points done) is kept" in err[0]
+    kept = load_dataset(out)
+    assert [str(s) for s in kept["status"].values] == ["done", "done"] + ["pending"] * 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.nc"]   # no temp, no lock
+    monkeypatch.setattr(results_io, "save_dataset", real)
+    calls = _counting(monkeypatch)
+    assert main(args) == 0
+    assert len(calls) == 3                                 # only the missing points
+    fresh = sweep(column, {PARAM: _speeds(5)}, f_max=F_MAX, workers=1)
+    _assert_same(load_dataset(out), fresh)
+
+
+def test_write_failure_in_the_api_is_an_output_error(column, tmp_path, monkeypatch):
+    def full(ds, path, **kw):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    monkeypatch.setattr(results_io, "save_dataset", full)
+    with pytest.raises(OutputError, match="no checkpoint was written"):
+        sweep(column, {PARAM: [900.0, 1000.0]}, f_max=F_MAX, workers=1,
+              output=tmp_path / "s.nc", checkpoint_s=0)
+    assert not list(tmp_path.iterdir())
+
+
+def test_second_sweep_on_the_same_output_is_refused_and_stale_lock_does_not_block(
+        column, tmp_path, capsys):
+    """A running sweep holds the lock: a second one (API and CLI) is refused
+    with one line naming the file and the holder.  After the first is killed
+    (SIGKILL: the kernel drops its flock) the lock file is still there, yet a
+    new sweep runs and completes."""
+    out = tmp_path / "s.nc"
+    lock = tmp_path / ".s.nc.lock"
+    proc = subprocess.Popen(_cli(out, 60, "--checkpoint", "0"), env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        while not out.exists() and time.monotonic() - t0 < 60:   # first checkpoint: running
+            time.sleep(0.05)
+        assert out.exists() and lock.exists()
+        with pytest.raises(ModelError, match=rf"another sweep is writing this file "
+                           rf"\(process {proc.pid}\)"):
+            sweep(column, {PARAM: _speeds(60)}, f_max=F_MAX, workers=1, output=out)
+        rc = main(["sweep", str(COLUMN), "--param", f"{PARAM}=900:1200:60", "--fmax", "300",
+                   "--workers", "1", "-o", str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and "another sweep is writing" in err[0]
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert lock.exists()                                   # left behind by the killed run
+    ds = sweep(column, {PARAM: _speeds(60)[:2]}, f_max=F_MAX, workers=1,
+               output=tmp_path / "other.nc")
+    assert list(ds["status"].values) == ["done", "done"]
+    part = load_dataset(out)
+    n_before = int((part["status"].values == "done").sum())
+    with pytest.raises(KeyboardInterrupt):                  # the stale lock does not block
+        sweep(column, {PARAM: _speeds(60)}, f_max=F_MAX, workers=1, output=out,
+              progress=_stop_after(n_before + 1))
+    assert not lock.exists()                               # released and removed
+    again = load_dataset(out)
+    assert int((again["status"].values == "done").sum()) == n_before + 1
+
+
+def _stop_after(n):
+    def stop(done, total):
+        if done >= n:
+            raise KeyboardInterrupt
+    return stop
