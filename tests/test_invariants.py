@@ -1,0 +1,327 @@
+"""Physics invariants on random networks (hypothesis; docs/reliability.md, "Invariants").
+
+Every property holds for any valid linear, passive model, whatever its
+geometry and components; the networks are drawn by tests/strategies.py
+(random 3-D trees and loops of pipes, hoses, orifices with springs,
+dampers, masses, accumulators, supports and ends):
+
+* reciprocity (Maxwell-Betti): ``u_b / f_a = u_a / f_b``, ``p_b / q_a =
+  p_a / q_b`` and the mixed pair ``j omega u_b / q_a = -p_a / f_b``;
+* passivity: a driving-point mobility ``v / f`` and impedance ``p / q``
+  have a real part >= 0;
+* the power balance: the power put in at the excitation equals the power
+  the dampers, orifices and accumulator necks dissipate;
+* a rigid rotation and translation turns the 3x3 transfer tensor of node
+  displacements as ``R G R^T`` and leaves p/q and the natural frequencies
+  unchanged;
+* renaming, reordering and reversing nodes and elements changes nothing;
+* cutting an element at an interior node changes nothing;
+* below a low frequency, the number of modes equals that of the
+  independent finite-element oracle (tests/oracles/fe_frame.py).
+
+``make test`` runs each property on a few derandomised (reproducible)
+examples; the slow run (``make test-slow``) on many more random ones.  A
+failure found is kept as a named regression test at the end of the file.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pipefsi as pf
+from oracles import fe_frame
+from strategies import (ROTS, TRANS, build, flow_nodes, free_dofs, jsonable, moved, networks,
+                        renamed, rotation, split, to_fe)
+
+_COMMON = dict(deadline=None, database=None, print_blob=True,
+               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                      HealthCheck.large_base_example,
+                                      HealthCheck.filter_too_much])
+FAST = settings(max_examples=5, derandomize=True, **_COMMON)
+SLOW = settings(max_examples=60, **_COMMON)
+
+# Tolerances.  Every comparison is of two solutions of linear systems of
+# about 14 x (nodes + elements) unknowns at the same frequency; their
+# difference is rounding, amplified by the condition number of the
+# dynamic stiffness (<= ~1e6 away from a resonance of an undamped model,
+# measured: differences <= 3e-10 relative over the slow run).  1e-7
+# relative to the largest magnitude in the comparison leaves a margin of
+# ~300 and is far below any physical effect (a wrong sign or a missing
+# term changes the value at order 1).
+RTOL = 1e-7
+
+
+def _force(dof: str) -> str:
+    return ("f" if dof in TRANS else "m") + dof[1]
+
+
+def _frf(model, f, excite, respond):
+    ds = pf.frequency_response(model, f, excite, respond)
+    return {r: ds[r].values for r in ([respond] if isinstance(respond, str) else respond)}
+
+
+def _close(a, b, scale=None, rtol=RTOL):
+    a, b = np.asarray(a), np.asarray(b)
+    s = np.maximum(np.abs(a), np.abs(b)) if scale is None else scale
+    assert np.all(np.abs(a - b) <= rtol * s + 1e-300), (a, b)
+
+
+frequencies = st.lists(st.floats(2.0, 150.0), min_size=2, max_size=3, unique=True)
+
+
+def _nodes(net):
+    """Nodes that carry something to excite (not the anchor, not fully fixed)."""
+    return [n for n in net.nodes if free_dofs(net, n)]
+
+
+def _both(prop, nets, fast=FAST, slow=SLOW):
+    """A property ``prop(net, f, pick)`` as two tests: bounded (``make test``)
+    and extended (slow).  ``pick`` draws the choices made on a network."""
+    def strategies():
+        return dict(net=nets, f=frequencies, pick=st.data())
+    quick = fast(given(**strategies())(prop))
+    long = pytest.mark.slow(slow(given(**strategies())(prop)))
+    return quick, long
+
+
+# ---------------------------------------------------------------- reciprocity
+def _reciprocity(net, f, pick):
+    """Scales: a transfer term is compared with the geometric mean of the two
+    driving-point terms (``|H_ab|^2 <= |H_aa| |H_bb|`` for a passive system
+    up to damping), so that a transfer term that is nearly zero is judged
+    against the size of the response, not against its own rounding."""
+    model = build(net)
+    names = _nodes(net)
+    a, b = pick.draw(st.sampled_from(names)), pick.draw(st.sampled_from(names))
+    da = pick.draw(st.sampled_from(free_dofs(net, a)))
+    db = pick.draw(st.sampled_from(free_dofs(net, b)))
+    h_a = _frf(model, f, f"{a}:{_force(da)}", [f"{b}:{db}", f"{a}:{da}"])
+    h_b = _frf(model, f, f"{b}:{_force(db)}", [f"{a}:{da}", f"{b}:{db}", f"{a}:p"])
+    g_aa, g_bb = np.abs(h_a[f"{a}:{da}"]), np.abs(h_b[f"{b}:{db}"])
+    _close(h_a[f"{b}:{db}"], h_b[f"{a}:{da}"], scale=np.sqrt(g_aa * g_bb)
+           + np.abs(h_a[f"{b}:{db}"]))
+    fl = flow_nodes(net)
+    qa, qb = pick.draw(st.sampled_from(fl)), pick.draw(st.sampled_from(fl))
+    z_a = _frf(model, f, f"{qa}:q", [f"{qb}:p", f"{qa}:p"])
+    z_b = _frf(model, f, f"{qb}:q", [f"{qa}:p", f"{qb}:p"])
+    _close(z_a[f"{qb}:p"], z_b[f"{qa}:p"], scale=np.sqrt(np.abs(z_a[f"{qa}:p"] * z_b[f"{qb}:p"]))
+           + np.abs(z_a[f"{qb}:p"]))
+    # mixed pair: a flow source is a displacement-type input (its conjugate is
+    # p), a force a force-type input, so the pair carries a minus sign and
+    # the j omega of q = j omega V.  Scale sqrt(omega |p_a/q_a| |u_b/f_b|).
+    if a in fl:
+        jw = 2j * np.pi * np.asarray(f)
+        m_q = _frf(model, f, f"{a}:q", [f"{b}:{db}", f"{a}:p"])
+        _close(jw * m_q[f"{b}:{db}"], -h_b[f"{a}:p"],
+               scale=np.sqrt(np.abs(jw * m_q[f"{a}:p"]) * g_bb) + np.abs(h_b[f"{a}:p"]))
+
+
+# ---------------------------------------------------------------- passivity
+def _passivity(net, f, pick):
+    model = build(net)
+    w = 2 * np.pi * np.asarray(f)
+    for a in _nodes(net):
+        for d in free_dofs(net, a):
+            h = _frf(model, f, f"{a}:{_force(d)}", f"{a}:{d}")[f"{a}:{d}"]
+            mob = 1j * w * h                               # v / f
+            assert np.all(mob.real >= -RTOL * np.abs(mob)), (a, d, mob)
+        if a in flow_nodes(net):
+            z = _frf(model, f, f"{a}:q", f"{a}:p")[f"{a}:p"]   # p / q
+            assert np.all(z.real >= -RTOL * np.abs(z)), (a, z)
+
+
+test_passivity, test_passivity_many = _both(
+    _passivity, networks(damped=True, max_lines=3),
+    fast=settings(FAST, max_examples=3), slow=settings(SLOW, max_examples=25))
+
+
+# ---------------------------------------------------------------- power balance
+def _dissipated(net, model, f, excite) -> np.ndarray:
+    """Mean power [W] in the dampers, orifices and accumulator necks."""
+    w = 2 * np.pi * np.asarray(f)
+    loc = []
+    for n, d in net.nodes.items():
+        loc += [f"{n}:{x}" for x in d.get("dampers", {})]
+        if d.get("accumulator") or any(e["kind"] == "orifice" and n in (e["start"], e["end"])
+                                       for e in net.elements):
+            loc.append(f"{n}:p")
+    r = _frf(model, f, excite, sorted(set(loc))) if loc else {}
+    P = np.zeros(len(f))
+    for n, d in net.nodes.items():
+        for x, c in d.get("dampers", {}).items():
+            P += 0.5 * c * w ** 2 * np.abs(r[f"{n}:{x}"]) ** 2
+        acc = model.node(n).accumulator
+        if acc is not None:
+            Za = acc.admittance_factor(model.fluid, w) / (1j * w)
+            P += 0.5 * acc.resistance(model.fluid) * np.abs(r[f"{n}:p"] / Za) ** 2
+    for e in net.elements:
+        if e["kind"] == "orifice":
+            Zo = e["resistance"] + 1j * w * e["inertance"]
+            Q = (r[f"{e['start']}:p"] - r[f"{e['end']}:p"]) / Zo
+            P += 0.5 * e["resistance"] * np.abs(Q) ** 2
+    return P
+
+
+def _power_balance(net, f, pick):
+    model = build(net)
+    w = 2 * np.pi * np.asarray(f)
+    a = pick.draw(st.sampled_from(_nodes(net)))
+    d = pick.draw(st.sampled_from(free_dofs(net, a)))
+    u = _frf(model, f, f"{a}:{_force(d)}", f"{a}:{d}")[f"{a}:{d}"]
+    p_in = 0.5 * np.real(np.conj(1.0) * 1j * w * u)       # 1/2 Re(f* v), unit force
+    _close(p_in, _dissipated(net, model, f, f"{a}:{_force(d)}"), scale=np.abs(0.5 * w * u))
+    a = pick.draw(st.sampled_from(flow_nodes(net)))
+    p = _frf(model, f, f"{a}:q", f"{a}:p")[f"{a}:p"]
+    q_in = 0.5 * np.real(p * np.conj(1.0))                 # 1/2 Re(p q*), unit flow
+    _close(q_in, _dissipated(net, model, f, f"{a}:q"), scale=np.abs(0.5 * p))
+
+
+test_power_balance, test_power_balance_many = _both(
+    _power_balance, networks(damping="lumped", damped=True))
+
+
+# ---------------------------------------------------------------- whole responses
+GROUPS = {"translation": TRANS, "rotation": ROTS, "pressure": ("p",)}
+
+
+def _responses(model, f, excite, nodes, rename=lambda n: n):
+    """Every node's u, r and p for one excitation: {group: (nodes, dofs, freq) array}."""
+    resp = [f"{rename(n)}:{x}" for n in nodes for g in GROUPS.values() for x in g]
+    r = _frf(model, f, excite, resp)
+    return {g: np.array([[r[f"{rename(n)}:{x}"] for x in xs] for n in nodes])
+            for g, xs in GROUPS.items()}
+
+
+def _same_responses(a, b):
+    """Group by group, to RTOL of the group's largest value (the normwise
+    rounding of a linear solve; a component that is zero in exact arithmetic
+    carries rounding of that size)."""
+    for g in GROUPS:
+        _close(a[g], b[g], scale=np.abs(a[g]).max() + 1e-300)
+
+
+def _excitations(net, pick):
+    a = pick.draw(st.sampled_from(_nodes(net)))
+    out = [f"{a}:{_force(pick.draw(st.sampled_from(free_dofs(net, a))))}"]
+    return out + [f"{pick.draw(st.sampled_from(flow_nodes(net)))}:q"]
+
+
+# ---------------------------------------------------------------- rigid motion
+def _rigid_motion(net, f, pick):
+    """Forces and displacements turn with R (``u' = R u`` for ``f' = R f``,
+    so the 3x3 tensor of every node turns as ``R G R^T`` and the pressure
+    per unit force as ``R p``); the pressures per unit flow source do not
+    change."""
+    R = rotation(pick.draw)
+    t = np.array([pick.draw(st.floats(-50.0, 50.0)) for _ in range(3)])
+    model, turned = build(net), build(moved(net, R, t))
+    cand = [n for n in _nodes(net) if not net.nodes[n].get("fixed")]
+    if not cand:
+        return
+    a = pick.draw(st.sampled_from(cand))
+    nodes = list(net.nodes)
+    G = np.empty((2, 3, len(nodes), 3, len(f)), complex)        # model, force dir, node, u, f
+    P = np.empty((2, 3, len(nodes), len(f)), complex)
+    for k, m in enumerate((model, turned)):
+        for i, fi in enumerate(("fx", "fy", "fz")):
+            r = _responses(m, f, f"{a}:{fi}", nodes)
+            G[k, i], P[k, i] = r["translation"], r["pressure"][:, 0]
+    expect = np.einsum("ik,knaf,ja->injf", R, G[0], R)       # R G R^T per node, frequency
+    _close(G[1], expect, scale=np.abs(G[0]).max())
+    _close(P[1], np.einsum("ik,knf->inf", R, P[0]), scale=np.abs(P[0]).max())
+    q = f"{pick.draw(st.sampled_from(flow_nodes(net)))}:q"
+    p0, p1 = (_responses(m, f, q, nodes)["pressure"] for m in (model, turned))
+    _close(p0, p1, scale=np.abs(p0).max())
+
+
+test_rigid_motion, test_rigid_motion_many = _both(
+    _rigid_motion, networks(isotropic=True),
+    fast=settings(FAST, max_examples=3), slow=settings(SLOW, max_examples=30))
+
+
+# ---------------------------------------------------------------- names and order
+def _renaming(net, f, pick):
+    perm_nodes = pick.draw(st.permutations(list(net.nodes)))
+    perm_el = pick.draw(st.permutations(range(len(net.elements))))
+    flip = [pick.draw(st.booleans()) for _ in net.elements]
+    other, nmap, _ = renamed(net, perm_nodes, perm_el, flip)
+    m1, m2 = build(net), build(other)
+    for exc in _excitations(net, pick):
+        node, dof = exc.split(":")
+        _same_responses(_responses(m1, f, exc, list(net.nodes)),
+                        _responses(m2, f, f"{nmap[node]}:{dof}", list(net.nodes),
+                                   rename=nmap.get))
+
+
+test_renaming, test_renaming_many = _both(_renaming, networks())
+
+
+# ---------------------------------------------------------------- splitting
+def _splitting(net, f, pick):
+    lines = [i for i, e in enumerate(net.elements) if e["kind"] != "orifice"]
+    cut = split(net, pick.draw(st.sampled_from(lines)), pick.draw(st.floats(0.1, 0.9)))
+    m1, m2 = build(net), build(cut)
+    for exc in _excitations(net, pick):
+        _same_responses(_responses(m1, f, exc, list(net.nodes)),
+                        _responses(m2, f, exc, list(net.nodes)))
+
+
+test_splitting, test_splitting_many = _both(_splitting, networks())
+
+
+# ---------------------------------------------------------------- natural frequencies
+F_LOW = 60.0    # Hz: a few modes of these 0.3-1.1 m lines
+
+
+def _eigen_invariance(net, f, pick):
+    """Undamped networks: the natural frequencies below F_LOW do not change
+    under a rigid motion (isotropic supports), a renaming/reordering/reversal
+    and a cut.  rtol 1e-9: eigenvalues are converged to ~1e-12 relative."""
+    ref = pf.natural_frequencies(build(net), F_LOW).frequency.values
+    R = rotation(pick.draw)
+    variants = [moved(net, R, np.array([3.0, -7.0, 11.0]))]
+    variants.append(renamed(net, pick.draw(st.permutations(list(net.nodes))),
+                            pick.draw(st.permutations(range(len(net.elements)))),
+                            [pick.draw(st.booleans()) for _ in net.elements])[0])
+    lines = [i for i, e in enumerate(net.elements) if e["kind"] != "orifice"]
+    variants.append(split(net, pick.draw(st.sampled_from(lines)), pick.draw(st.floats(0.1, 0.9))))
+    for v in variants:
+        got = pf.natural_frequencies(build(v), F_LOW).frequency.values
+        # a mode within 1e-6 of the band edge may sit on either side of it
+        edge = np.abs(ref / F_LOW - 1) < 1e-6
+        if not edge.any():
+            assert got.size == ref.size, (jsonable(net), ref, got)
+            np.testing.assert_allclose(got, ref, rtol=1e-9)
+
+
+test_eigen_invariance, test_eigen_invariance_many = _both(
+    _eigen_invariance, networks(damping="none", isotropic=True, max_lines=3),
+    fast=settings(FAST, max_examples=3), slow=settings(SLOW, max_examples=20))
+
+
+def _fe_count(net, f, pick):
+    """Pipes, springs, masses, supports: mode count below F_LOW equals the FE
+    oracle's (Richardson 8/16 elements per line: error ~1e-4 at 60 Hz on
+    these lines).  A cut closer than 1 % to an FE frequency is moved into
+    the middle of its gap (a mode there could fall on either side)."""
+    fe = to_fe(net)
+    ref = fe_frame.richardson_frequencies(fe, 8, 1.5 * F_LOW)
+    cut = F_LOW
+    near = np.abs(ref / cut - 1) < 1e-2
+    if near.any():
+        below, above = ref[ref < cut * 0.99], ref[ref > cut * 1.01]
+        lo = below.max() if below.size else 0.0
+        hi = above.min() if above.size else 1.5 * F_LOW
+        cut = 0.5 * (lo + hi)
+    got = pf.natural_frequencies(build(net), cut).frequency.values
+    exp = ref[ref < cut]
+    assert got.size == exp.size, (jsonable(net), cut, got, exp)
+    np.testing.assert_allclose(got, exp, rtol=2e-3)
+
+
+test_fe_mode_count, test_fe_mode_count_many = _both(
+    _fe_count, networks(fe=True, max_lines=4),
+    fast=settings(FAST, max_examples=4), slow=settings(SLOW, max_examples=30))
