@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, reject, settings
 from hypothesis import strategies as st
 
 import pipefsi as pf
@@ -40,7 +40,10 @@ _COMMON = dict(deadline=None, database=None, print_blob=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                       HealthCheck.large_base_example,
                                       HealthCheck.filter_too_much])
-FAST = settings(max_examples=5, derandomize=True, **_COMMON)
+# make test: reproducible examples, and a failure is reported as found (no
+# shrinking, which can take minutes); the slow run shrinks.
+FAST = settings(max_examples=5, derandomize=True,
+                phases=(Phase.explicit, Phase.reuse, Phase.generate), **_COMMON)
 SLOW = settings(max_examples=60, **_COMMON)
 
 # Tolerances.  Every comparison is of two solutions of linear systems of
@@ -119,6 +122,9 @@ def _reciprocity(net, f, pick):
                scale=np.sqrt(np.abs(jw * m_q[f"{a}:p"]) * g_bb) + np.abs(h_b[f"{a}:p"]))
 
 
+test_reciprocity, test_reciprocity_many = _both(_reciprocity, networks())
+
+
 # ---------------------------------------------------------------- passivity
 def _passivity(net, f, pick):
     model = build(net)
@@ -195,18 +201,44 @@ def _responses(model, f, excite, nodes, rename=lambda n: n):
             for g, xs in GROUPS.items()}
 
 
-def _same_responses(a, b):
-    """Group by group, to RTOL of the group's largest value (the normwise
-    rounding of a linear solve; a component that is zero in exact arithmetic
-    carries rounding of that size)."""
-    for g in GROUPS:
-        _close(a[g], b[g], scale=np.abs(a[g]).max() + 1e-300)
+def _same_responses(force, flow, f):
+    """Compare ``{"force": (r1, r2), "flow": (r1, r2)}`` group by group.
+
+    The solve's rounding is normwise, so each group is judged against the
+    size of the response in the units of the excitation: displacements
+    and rotations (x 1 m) per unit force against the largest of them,
+    pressures per unit flow against the largest pressure.  A cross term --
+    pressure per unit force, displacement per unit flow -- is judged
+    against the geometric mean ``sqrt(omega |p/q| |u/f|)`` (resp. divided by
+    omega) of the two, the size the reciprocal relation (test above) gives
+    it; a cross term that is zero in exact arithmetic then carries rounding
+    of that size, not its own."""
+    w = 2 * np.pi * np.asarray(f)
+    s_u = max(np.abs(force[0]["translation"]).max(), np.abs(force[0]["rotation"]).max())
+    s_p = np.abs(flow[0]["pressure"]).max()
+    scale = {"force": {"translation": s_u, "rotation": s_u,
+                       "pressure": np.sqrt(w * s_p * s_u)},
+             "flow": {"translation": np.sqrt(s_p * s_u / w), "rotation": np.sqrt(s_p * s_u / w),
+                      "pressure": s_p}}
+    for kind, (r1, r2) in (("force", force), ("flow", flow)):
+        for g in GROUPS:
+            _close(r1[g], r2[g], scale=scale[kind][g] + 1e-300)
 
 
-def _excitations(net, pick):
+def _compare(m1, m2, f, net, pick, rename=lambda n: n):
     a = pick.draw(st.sampled_from(_nodes(net)))
-    out = [f"{a}:{_force(pick.draw(st.sampled_from(free_dofs(net, a))))}"]
-    return out + [f"{pick.draw(st.sampled_from(flow_nodes(net)))}:q"]
+    fa = f"{_force(pick.draw(st.sampled_from(free_dofs(net, a))))}"
+    q = pick.draw(st.sampled_from(flow_nodes(net)))
+    _compare_at(m1, m2, f, net, a, fa, q, rename)
+
+
+def _compare_at(m1, m2, f, net, a, fa, q, rename=lambda n: n):
+    nodes = list(net.nodes)
+    force = (_responses(m1, f, f"{a}:{fa}", nodes),
+             _responses(m2, f, f"{rename(a)}:{fa}", nodes, rename=rename))
+    flow = (_responses(m1, f, f"{q}:q", nodes),
+            _responses(m2, f, f"{rename(q)}:q", nodes, rename=rename))
+    _same_responses(force, flow, f)
 
 
 # ---------------------------------------------------------------- rigid motion
@@ -218,7 +250,7 @@ def _rigid_motion(net, f, pick):
     R = rotation(pick.draw)
     t = np.array([pick.draw(st.floats(-50.0, 50.0)) for _ in range(3)])
     model, turned = build(net), build(moved(net, R, t))
-    cand = [n for n in _nodes(net) if not net.nodes[n].get("fixed")]
+    cand = [n for n in _nodes(net) if set(TRANS) <= set(free_dofs(net, n))]
     if not cand:
         return
     a = pick.draw(st.sampled_from(cand))
@@ -231,10 +263,12 @@ def _rigid_motion(net, f, pick):
             G[k, i], P[k, i] = r["translation"], r["pressure"][:, 0]
     expect = np.einsum("ik,knaf,ja->injf", R, G[0], R)       # R G R^T per node, frequency
     _close(G[1], expect, scale=np.abs(G[0]).max())
-    _close(P[1], np.einsum("ik,knf->inf", R, P[0]), scale=np.abs(P[0]).max())
     q = f"{pick.draw(st.sampled_from(flow_nodes(net)))}:q"
     p0, p1 = (_responses(m, f, q, nodes)["pressure"] for m in (model, turned))
     _close(p0, p1, scale=np.abs(p0).max())
+    # pressure per unit force: a cross term, scale sqrt(omega |p/q| |u/f|)
+    s_x = np.sqrt(2 * np.pi * np.asarray(f) * np.abs(p0).max() * np.abs(G[0]).max())
+    _close(P[1], np.einsum("ik,knf->inf", R, P[0]), scale=s_x + np.abs(P[0]).max())
 
 
 test_rigid_motion, test_rigid_motion_many = _both(
@@ -248,12 +282,7 @@ def _renaming(net, f, pick):
     perm_el = pick.draw(st.permutations(range(len(net.elements))))
     flip = [pick.draw(st.booleans()) for _ in net.elements]
     other, nmap, _ = renamed(net, perm_nodes, perm_el, flip)
-    m1, m2 = build(net), build(other)
-    for exc in _excitations(net, pick):
-        node, dof = exc.split(":")
-        _same_responses(_responses(m1, f, exc, list(net.nodes)),
-                        _responses(m2, f, f"{nmap[node]}:{dof}", list(net.nodes),
-                                   rename=nmap.get))
+    _compare(build(net), build(other), f, net, pick, rename=nmap.get)
 
 
 test_renaming, test_renaming_many = _both(_renaming, networks())
@@ -263,10 +292,7 @@ test_renaming, test_renaming_many = _both(_renaming, networks())
 def _splitting(net, f, pick):
     lines = [i for i, e in enumerate(net.elements) if e["kind"] != "orifice"]
     cut = split(net, pick.draw(st.sampled_from(lines)), pick.draw(st.floats(0.1, 0.9)))
-    m1, m2 = build(net), build(cut)
-    for exc in _excitations(net, pick):
-        _same_responses(_responses(m1, f, exc, list(net.nodes)),
-                        _responses(m2, f, exc, list(net.nodes)))
+    _compare(build(net), build(cut), f, net, pick)
 
 
 test_splitting, test_splitting_many = _both(_splitting, networks())
@@ -308,7 +334,14 @@ def _fe_count(net, f, pick):
     these lines).  A cut closer than 1 % to an FE frequency is moved into
     the middle of its gap (a mode there could fall on either side)."""
     fe = to_fe(net)
-    ref = fe_frame.richardson_frequencies(fe, 8, 1.5 * F_LOW)
+    for n_sub in (8, 16):
+        try:
+            ref = fe_frame.richardson_frequencies(fe, n_sub, 1.5 * F_LOW)
+            break
+        except RuntimeError:      # the oracle could not pair its two meshes' modes
+            continue
+    else:
+        reject()
     cut = F_LOW
     near = np.abs(ref / cut - 1) < 1e-2
     if near.any():
@@ -325,3 +358,28 @@ def _fe_count(net, f, pick):
 test_fe_mode_count, test_fe_mode_count_many = _both(
     _fe_count, networks(fe=True, max_lines=4),
     fast=settings(FAST, max_examples=4), slow=settings(SLOW, max_examples=30))
+
+
+# ---------------------------------------------------------------- regressions
+def test_regression_split_hose_with_soft_accumulator():
+    """Found by test_splitting: a hose behind an orifice, a soft accumulator
+    at its closed end, cut in the middle, 2-3 Hz.  The pressures per unit
+    force are ~1e-13 Pa/N (the accumulator holds the pressure at ~0): pure
+    rounding, which the first version of the test compared with its own
+    size.  Not a solver defect; the test now judges a cross term against the
+    size the reciprocal relation gives it (``_same_responses``)."""
+    from strategies import Net
+    net = Net(nodes={
+        "N0": {"position": np.zeros(3), "fixed": set(TRANS + ROTS), "fluid": "closed"},
+        "O1": {"position": np.zeros(3)},
+        "N1": {"position": np.array([0.35355339, 0.35355339, 0.0]), "fixed": set(),
+               "accumulator": dict(precharge_pressure=1e5, precharge_volume=1e-4,
+                                   mean_pressure=1e5, neck_inertance=1e4,
+                                   neck_resistance=0.0),
+               "fluid": "closed"}},
+        elements=[{"name": "V1", "kind": "orifice", "start": "N0", "end": "O1",
+                   "resistance": 1e6, "inertance": 0.0},
+                  {"name": "L1", "kind": "hose", "start": "O1", "end": "N1",
+                   "section": "hose"}],
+        hose_hoop=2e8)
+    _compare_at(build(net), build(split(net, 1, 0.5)), [2.0, 3.0], net, "N1", "fx", "N0")

@@ -302,3 +302,149 @@ def _stop_after(n):
         if done >= n:
             raise KeyboardInterrupt
     return stop
+
+
+# ----------------------------------------------------------------- hostile models
+def _bar(oil, steel_nu=0.3, a=None, b=None, L=1.0):
+    steel = pf.Material(7850.0, 2.07e11, steel_nu)
+    tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
+    return pf.Model(oil, [pf.Node("A", (0, 0, 0), fluid="closed", **(a or {})),
+                          pf.Node("B", (0, 0, L), fluid="closed", **(b or {}))],
+                    [pf.Pipe("P", "A", "B", tube)])
+
+
+OIL = pf.Fluid(870.0, 1.4e9)
+CLAMP = {"fixed": "all"}
+
+
+@pytest.fixture(scope="module")
+def clamped_modes():
+    return pf.natural_frequencies(_bar(OIL, a=CLAMP, b=CLAMP), f_max=800.0).frequency.values
+
+
+def test_stiff_spring_equals_a_support(clamped_modes):
+    """Springs of 1e15 N/m (and N m/rad) in place of a clamp: the same
+    frequencies.  The spring's compliance against the tube's (axial EA/L ~
+    1.4e7 N/m, bending 12 EI/L^3 ~ 4e4 N/m) shifts a frequency by at most
+    ~EA/(L k) / 2 ~ 7e-9 relative; rtol 5e-8."""
+    springs = {d: 1e15 for d in ("ux", "uy", "uz", "rx", "ry", "rz")}
+    got = pf.natural_frequencies(_bar(OIL, a=CLAMP, b={"springs": springs}),
+                                 f_max=800.0).frequency.values
+    assert got.size == clamped_modes.size == 7
+    np.testing.assert_allclose(got, clamped_modes, rtol=5e-8)
+
+
+def test_tiny_mass_changes_nothing(clamped_modes):
+    """A 1e-9 kg mass on a clamped node (it cannot move) and on a free node
+    of a cantilever: the frequencies of the massless model, to 1e-9 (the
+    mass is 1e-8 of the tube's, its effect at most that)."""
+    got = pf.natural_frequencies(_bar(OIL, a=CLAMP, b={**CLAMP, "mass": 1e-9}),
+                                 f_max=800.0).frequency.values
+    np.testing.assert_allclose(got, clamped_modes, rtol=1e-12)
+    free = pf.natural_frequencies(_bar(OIL, a=CLAMP), f_max=400.0).frequency.values
+    light = pf.natural_frequencies(_bar(OIL, a=CLAMP, b={"mass": 1e-9}),
+                                   f_max=400.0).frequency.values
+    assert free.size == light.size > 4
+    np.testing.assert_allclose(light, free, rtol=1e-8)
+
+
+def test_coincident_roots_of_a_symmetric_tee():
+    """Three identical clamped arms at 120 degrees in a plane (a Y): the
+    symmetry group C3v gives pairs of coincident frequencies.  Every
+    frequency must appear with the multiplicity of the FE oracle's spectrum
+    (an independent method), in the same count below 300 Hz."""
+    from oracles import fe_frame
+    steel = pf.Material(7850.0, 2.07e11, 0.3)
+    tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
+    ang = np.deg2rad([90.0, 210.0, 330.0])
+    ends = {f"E{i}": (0.6 * np.cos(t), 0.6 * np.sin(t), 0.0) for i, t in enumerate(ang)}
+    nodes = [pf.Node("C", (0, 0, 0))] + [pf.Node(n, p, fixed="all", fluid="closed")
+                                         for n, p in ends.items()]
+    model = pf.Model(OIL, nodes, [pf.Pipe(f"P{i}", "C", f"E{i}", tube) for i in range(3)])
+    got = pf.natural_frequencies(model, f_max=300.0).frequency.values
+    fe = {"nodes": {"C": {"position": (0.0, 0.0, 0.0)},
+                    **{n: {"position": p, "fixed": "all", "fluid": "closed"}
+                       for n, p in ends.items()}},
+          "elements": [{"from": "C", "to": n, "Ri": 8.25e-3, "Ro": 9.45e-3, "E": 2.07e11,
+                        "nu": 0.3, "rho_t": 7850.0, "rho_f": 870.0, "K": 1.4e9}
+                       for n in ends]}
+    ref = fe_frame.richardson_frequencies(fe, 12, 300.0)
+    ref = ref[ref < 300.0]
+    assert got.size == ref.size
+    # Richardson 12/24 on 0.6 m arms: ~1e-5 below 300 Hz (tests/test_networks.py)
+    np.testing.assert_allclose(got, ref, rtol=1e-4)
+    pairs = np.flatnonzero(np.diff(got) / got[1:] < 1e-9)
+    assert pairs.size >= 2                       # coincident roots, each listed twice
+
+
+def test_mechanism_has_no_silent_rigid_body_count():
+    """A free-free pipe is a mechanism: six rigid-body modes at 0 Hz.
+
+    natural_frequencies leaves 0 Hz out by design (its docstring); what the
+    issue asks -- rigid-body modes reported and flagged as such -- is not
+    built (docs/reliability.md, open items).  This records today's
+    behaviour: the elastic modes are right (the free-free Timoshenko pair
+    equals the FE oracle's, which drops rigid modes below 1e-3 Hz), and a
+    static load on the mechanism is an error naming the singularity, not
+    NaN."""
+    from oracles import fe_frame
+    model = _bar(OIL)
+    got = pf.natural_frequencies(model, f_max=300.0).frequency.values
+    fe = {"nodes": {"A": {"position": (0.0, 0.0, 0.0), "fluid": "closed"},
+                    "B": {"position": (0.0, 0.0, 1.0), "fluid": "closed"}},
+          "elements": [{"from": "A", "to": "B", "Ri": 8.25e-3, "Ro": 9.45e-3, "E": 2.07e11,
+                        "nu": 0.3, "rho_t": 7850.0, "rho_f": 870.0, "K": 1.4e9}]}
+    ref = fe_frame.richardson_frequencies(fe, 16, 300.0)
+    ref = ref[ref < 300.0]
+    assert got.size == ref.size == 4
+    np.testing.assert_allclose(got, ref, rtol=1e-4)
+    with pytest.raises(pf.SolverError, match="singular at 0 Hz"):
+        pf.frequency_response(model, [0.0, 10.0], "A:fx", "B:ux")
+
+
+@pytest.mark.xfail(strict=True, reason="rigid-body modes of mechanisms are not reported yet "
+                   "(issue 17 item 5; docs/reliability.md)")
+def test_mechanism_reports_its_rigid_body_modes():
+    ds = pf.natural_frequencies(_bar(OIL), f_max=300.0)
+    assert int((ds.kind.values == "rigid").sum()) == 6
+
+
+def test_results_never_hold_nan_or_inf():
+    """An FRF evaluated at (the computed value of) an undamped natural
+    frequency is large and finite, never NaN or inf; at an exact
+    singularity (0 Hz on a mechanism) it is an error saying why
+    (test above)."""
+    mm = _bar(OIL, a=CLAMP, b={"fixed": ["ux", "uz", "rx", "ry", "rz"]})
+    fr = pf.natural_frequencies(mm, f_max=300).frequency.values
+    h = pf.frequency_response(mm, fr, "B:fy", ["B:uy", "A:p", "P@0.5:my"])
+    for v in h.data_vars.values():
+        assert np.all(np.isfinite(v.values))
+    assert np.abs(h["B:uy"].values[0]) > 1e3      # at resonance: m/N, huge
+
+
+def test_frf_chunks_stay_within_the_memory_budget():
+    """frequency_response factorises the system chunk by chunk
+    (pipefsi.solve.frf.chunk_size; a 256 MiB budget per chunk): a long line
+    of 400 elements gets chunks of fewer frequencies than a short one, the
+    estimate times the chunk stays within the budget, and the chunked FRF
+    equals the FRF computed one frequency at a time (rtol 1e-12: the same
+    factorisation per frequency)."""
+    from pipefsi.solve import frf as frf_mod
+    from pipefsi.solve.nodal import NodalSystem
+    steel = pf.Material(7850.0, 2.07e11, 0.3)
+    tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
+    n = 400
+    nodes = [pf.Node(f"N{i}", (0, 0, 0.05 * i), fixed="all" if i in (0, n) else (),
+                     fluid="closed" if i in (0, n) else None) for i in range(n + 1)]
+    long = pf.Model(OIL, nodes, [pf.Pipe(f"P{i}", f"N{i}", f"N{i + 1}", tube)
+                                 for i in range(n)])
+    short = _bar(OIL, a=CLAMP, b=CLAMP)
+    sys_long, sys_short = NodalSystem(long, 2e3, stations="ends"), \
+        NodalSystem(short, 2e3, stations="ends")
+    c_long, c_short = frf_mod.chunk_size(sys_long), frf_mod.chunk_size(sys_short)
+    assert 1 <= c_long < c_short <= 256
+    f = np.linspace(5.0, 300.0, 2 * c_long + 3)          # three chunks
+    a = pf.frequency_response(long, f, "N200:fy", "N100:uy")["N100:uy"].values
+    b = np.array([pf.frequency_response(long, [x], "N200:fy", "N100:uy")["N100:uy"].values[0]
+                  for x in f[::max(1, len(f) // 7)]])
+    np.testing.assert_allclose(a[::max(1, len(f) // 7)], b, rtol=1e-12)
