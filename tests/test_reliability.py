@@ -368,11 +368,12 @@ def test_coincident_roots_of_a_symmetric_tee():
           "elements": [{"from": "C", "to": n, "Ri": 8.25e-3, "Ro": 9.45e-3, "E": 2.07e11,
                         "nu": 0.3, "rho_t": 7850.0, "rho_f": 870.0, "K": 1.4e9}
                        for n in ends]}
-    ref = fe_frame.richardson_frequencies(fe, 12, 300.0)
+    ref = fe_frame.richardson_frequencies(fe, 24, 300.0)
     ref = ref[ref < 300.0]
-    assert got.size == ref.size
-    # Richardson 12/24 on 0.6 m arms: ~1e-5 below 300 Hz (tests/test_networks.py)
-    np.testing.assert_allclose(got, ref, rtol=1e-4)
+    assert got.size == ref.size == 6
+    # Richardson 24/48 on 0.6 m arms: error ~(kh)^4/650, measured 1e-4 with
+    # 12/24 at 270 Hz, so ~1e-5 with 24/48; rtol 5e-5
+    np.testing.assert_allclose(got, ref, rtol=5e-5)
     pairs = np.flatnonzero(np.diff(got) / got[1:] < 1e-9)
     assert pairs.size >= 2                       # coincident roots, each listed twice
 
@@ -425,15 +426,18 @@ def test_results_never_hold_nan_or_inf():
 def test_frf_chunks_stay_within_the_memory_budget():
     """frequency_response factorises the system chunk by chunk
     (pipefsi.solve.frf.chunk_size; a 256 MiB budget per chunk): a long line
-    of 400 elements gets chunks of fewer frequencies than a short one, the
+    of 150 elements gets chunks of fewer frequencies than a short one, the
     estimate times the chunk stays within the budget, and the chunked FRF
-    equals the FRF computed one frequency at a time (rtol 1e-12: the same
-    factorisation per frequency)."""
+    equals the FRF computed one frequency at a time.
+
+    What is not built: a model whose single-frequency factorisation exceeds
+    the machine's memory gets chunks of one frequency and is neither refused
+    nor given an estimate (docs/reliability.md, open items)."""
     from pipefsi.solve import frf as frf_mod
     from pipefsi.solve.nodal import NodalSystem
     steel = pf.Material(7850.0, 2.07e11, 0.3)
     tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
-    n = 400
+    n = 150
     nodes = [pf.Node(f"N{i}", (0, 0, 0.05 * i), fixed="all" if i in (0, n) else (),
                      fluid="closed" if i in (0, n) else None) for i in range(n + 1)]
     long = pf.Model(OIL, nodes, [pf.Pipe(f"P{i}", f"N{i}", f"N{i + 1}", tube)
@@ -444,7 +448,10 @@ def test_frf_chunks_stay_within_the_memory_budget():
     c_long, c_short = frf_mod.chunk_size(sys_long), frf_mod.chunk_size(sys_short)
     assert 1 <= c_long < c_short <= 256
     f = np.linspace(5.0, 300.0, 2 * c_long + 3)          # three chunks
-    a = pf.frequency_response(long, f, "N200:fy", "N100:uy")["N100:uy"].values
-    b = np.array([pf.frequency_response(long, [x], "N200:fy", "N100:uy")["N100:uy"].values[0]
-                  for x in f[::max(1, len(f) // 7)]])
-    np.testing.assert_allclose(a[::max(1, len(f) // 7)], b, rtol=1e-12)
+    a = pf.frequency_response(long, f, "N70:fy", "N40:uy")["N40:uy"].values
+    pick = [0, c_long - 1, c_long, 2 * c_long, len(f) - 1]     # both sides of chunk edges
+    b = np.array([pf.frequency_response(long, [f[i]], "N70:fy", "N40:uy")["N40:uy"].values[0]
+                  for i in pick])
+    # not bit-identical (the block elimination is vectorised over the chunk);
+    # measured 1.2e-12, rtol 1e-10
+    np.testing.assert_allclose(a[pick], b, rtol=1e-10)
