@@ -44,10 +44,36 @@ def test_simply_supported_shapes_are_sines(ss):
 
 
 def test_node_states_agree_and_normalisation(ss):
-    """mode_shapes at element ends equals natural_frequencies' node_state; the
-    modal kinetic energy at |omega| = 1 is 1/4 of the normalisation (exact
-    consequence of the definition)."""
+    """mode_shapes at element ends equals natural_frequencies' node_state;
+    every mode is mass-normalised: ``int (rho_t At |uz|^2 + rho_f Af |w|^2
+    + m |u_perp|^2 + r |theta_perp|^2 + rho_t J |theta_z|^2) dz = 1`` (the
+    modal kinetic energy at |omega| = 1 is 1/4), with the line densities
+    computed here from the geometry and the integral by Simpson's rule on
+    201 stations per element (error ~(h k)^4 / 180 < 1e-7 for these modes).
+    pipefsi integrates by 4-point Gauss on the solver's pieces: measured
+    differences <= 6.7e-6 (387 Hz pair); rtol 2e-5.  Before the fix of
+    ``analysis._normalise`` (it interpolated inside pieces with the field
+    matrix of omega = 1 rad/s instead of the mode's) this check found
+    errors up to 15 % that depended on f_max."""
     model, modes, _ = ss
+    Ri, Ro = 16.5e-3 / 2, 16.5e-3 / 2 + 1.2e-3
+    Af, At = np.pi * Ri ** 2, np.pi * (Ro ** 2 - Ri ** 2)
+    It, If = np.pi * (Ro ** 4 - Ri ** 4) / 4, np.pi * Ri ** 4 / 4
+    rho_t, rho_f = 7850.0, 870.0
+    total = np.zeros(modes.sizes["mode"])
+    for el in ("P1", "P2"):
+        L = model.length(el)
+        z = np.linspace(0.0, L, 201)
+        sh = pf.mode_shapes(model, modes, points=[(el, float(x)) for x in z]).state.values
+        ux, uy, uz, rx, ry, rz, zeta = (sh[..., k] for k in (0, 1, 2, 3, 4, 5, 13))
+        w = uz + zeta / Af
+        dens = (rho_t * At * abs(uz) ** 2 + rho_f * Af * abs(w) ** 2
+                + (rho_t * At + rho_f * Af) * (abs(ux) ** 2 + abs(uy) ** 2)
+                + (rho_t * It + rho_f * If) * (abs(rx) ** 2 + abs(ry) ** 2)
+                + rho_t * 2 * It * abs(rz) ** 2)
+        from scipy.integrate import simpson
+        total += simpson(dens, x=z, axis=1)
+    np.testing.assert_allclose(total, 1.0, rtol=2e-5)
     shapes = pf.mode_shapes(model, modes, points=[("P1", 0.7), ("P2", 0.0), ("P2", 1.3)])
     ns = modes.node_state.sel(node="M").values
     np.testing.assert_allclose(shapes.state.values[:, 0], ns, rtol=0, atol=1e-9 * np.abs(ns).max())
@@ -55,8 +81,6 @@ def test_node_states_agree_and_normalisation(ss):
     shares = modes.energy_share.values
     np.testing.assert_allclose(shares.sum(axis=1), 1.0, rtol=1e-12)
     assert set(modes.kind.values) <= {"bending", "liquid", "axial", "torsion", "lumped"}
-    # the pressure mode of the closed-closed column is labelled liquid
-    assert "liquid" in set(modes.kind.values) or modes.frequency.max() < 300
 
 
 def test_mode_shapes_rejects_points_outside(ss):

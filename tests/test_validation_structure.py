@@ -245,6 +245,13 @@ SHELL_TOL = {"clamped-pinned": 0.03}  # expected accuracy of beam theory: "about
 # first assertion of the test -- is +3.26 % above the shell value, beyond the
 # "about 3 %" expected of beam theory.
 _KNOWN_BEAM_VS_SHELL = {"clamped-pinned"}
+# The known beam-vs-shell difference is measured +3.263 % (clamped-pinned);
+# a Timoshenko beam of L/R = 20 cannot be further from thin-shell theory
+# than about 4 % for the first mode (Timoshenko's shear correction is
+# O((R/L)^2) ~ 0.25 %, the remaining shell effect is the end condition),
+# so the row is an expected failure only inside this bound: beyond it,
+# something else is wrong and the test fails.
+KNOWN_SHELL_BOUND = 0.04
 
 
 def _empty_pipe():
@@ -289,7 +296,7 @@ def test_code_aster_shell_reference(ends, record_property):
     print(f"{ends}: beam {f_b[0]:.6f} Hz, shell {f_ref} Hz, difference {100 * rel:+.4f} %")
     record_property("shell_rel_diff", rel)
     tol = SHELL_TOL.get(ends, 0.01)
-    if ends in _KNOWN_BEAM_VS_SHELL and abs(rel) >= tol:
+    if ends in _KNOWN_BEAM_VS_SHELL and tol <= abs(rel) < KNOWN_SHELL_BOUND:
         pytest.xfail(f"{ends}: Timoshenko beam {f_b[0]:.3f} Hz (exact Timoshenko, checked) vs "
                      f"shell {f_ref} Hz: {100 * rel:+.3f} %, beyond the stated {100 * tol:g} % "
                      "expected of beam theory (beam model vs shell, not a solver error)")

@@ -144,7 +144,10 @@ def _normalise(system: NodalSystem, x: np.ndarray, omega: np.ndarray) -> tuple[n
     on units or on the unknowns of the solver).
     """
     states = system.station_states(x.T, omega)               # (k, n_st, 14)
-    ke = kinetic_energies(system, states, np.ones_like(omega))
+    # the energy integrand is interpolated inside pieces with the field matrix
+    # of the mode's own omega; only the omega^2 factor is taken at |omega| = 1
+    w2 = np.abs(np.asarray(omega)) ** 2
+    ke = kinetic_energies(system, states, omega) / np.where(w2 > 0, w2, 1.0)[:, None]
     tot = ke.sum(axis=1)
     states = states / np.sqrt(np.where(tot > 0, 4 * tot, 1.0))[:, None, None]
     # phase: the largest entry of the scaled (dimensionless) station states real and positive

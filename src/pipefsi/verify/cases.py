@@ -765,7 +765,9 @@ def _run_shell(models):
         r = Row(case, f"{label}: f1 beam vs shell / Hz", f_ref, f1, tol, "rel",
                 "expected accuracy of beam theory: a Timoshenko beam lands within about 1 % "
                 "(3 % for clamped-simply supported) of the shell values of code_aster V2.02.153")
-        if label == "clamped-simply supported" and not r.passed:
+        # a known limitation only within its measured size (+3.26 %, bound 4 %):
+        # a larger difference is a failure, whatever its cause
+        if label == "clamped-simply supported" and not r.passed and abs(f1 / f_ref - 1) < 0.04:
             r = Row(r.case, r.quantity, r.reference, r.computed, r.tolerance, r.kind,
                     "KNOWN LIMITATION: beam theory vs shell for this short thin pipe (L/R = 20); "
                     "the beam value is exact Timoshenko (row above), beyond the stated 3 %",
