@@ -177,7 +177,61 @@ def test_static_limit_of_field_matrix(tube, oil):
     p = line_properties(tube, oil)
     l = 0.8
     T = field_matrix(p, np.array([0.0]), l)[0]
-    EI, kGA = p.EI.real, p.kGA.real
+    # EI and kappa G A from the raw inputs (seed tube: Ri 8.25 mm, e 1.2 mm,
+    # E 207 GPa, nu 0.3), Cowper's kappa for a hollow circle
+    Ri, Ro, E, nu = 8.25e-3, 9.45e-3, 2.07e11, 0.3
+    m2 = (Ri / Ro) ** 2
+    kappa = 6 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
+    EI = E * np.pi * (Ro ** 4 - Ri ** 4) / 4
+    kGA = kappa * E / (2 * (1 + nu)) * np.pi * (Ro ** 2 - Ri ** 2)
     # columns: Fx (6), My (10); row ux (0)
     assert T[0, 10] == pytest.approx(l ** 2 / (2 * EI), rel=1e-14)
     assert T[0, 6] == pytest.approx(-l ** 3 / (6 * EI) + l / kGA, rel=1e-13)
+
+
+@pytest.mark.parametrize("wall", ["thin", "thick"])
+def test_orthotropic_hose_moduli(wall):
+    """A hose whose axial, hoop and shear moduli are all different: each
+    governs its own wave, checked by forced responses against closed forms
+    with the moduli written out here.
+
+    * Liquid: with nu = 0 the liquid decouples from the wall exactly, so the
+      pressure per unit flow at a closed end of a column closed at the far
+      end is ``-j Z0 cot(kL)``, ``Z0 = rho_f c / Af``, ``c = sqrt(Ke/rho_f)``
+      with the hoop modulus only: thin wall ``1/Ke = 1/K + 2 Ri/(E_theta e)``
+      (Korteweg), thick ``1/K + (2/E_theta)(Ro^2 + Ri^2)/(Ro^2 - Ri^2)``
+      (Lame, nu = 0).  Changing the axial modulus tenfold changes nothing.
+    * Torsion: a clamped-free hose under an end moment turns by
+      ``tan(kL) / (G J k)``, ``k = omega sqrt(rho_t / G)``, with the given
+      shear modulus G (not E / 2(1 + nu)).
+    rtol 1e-9: exact models, rounding only.
+    """
+    fl = pf.Fluid(870.0, 1.4e9)
+    Ri, e, L = 9.5e-3, 5e-3, 1.7
+    Ro = Ri + e
+    Ez, Eth, G, rho_t = 4e8, 1.5e9, 6e7, 1200.0
+    f = np.array([3.0, 41.0, 97.0, 233.0])
+    w = 2 * np.pi * f
+
+    def hose(ez):
+        rubber = pf.Material(rho_t, ez, 0.0, shear_modulus=G, hoop_modulus=Eth)
+        return pf.Section(2 * Ri, rubber, wall_thickness=e, wall=wall)
+    if wall == "thin":
+        inv_Ke = 1 / 1.4e9 + 2 * Ri / (Eth * e)
+    else:
+        inv_Ke = 1 / 1.4e9 + (2 / Eth) * (Ro ** 2 + Ri ** 2) / (Ro ** 2 - Ri ** 2)
+    c = np.sqrt(1 / (inv_Ke * 870.0))
+    Af = np.pi * Ri ** 2
+    for ez in (Ez, 10 * Ez):
+        nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+                 pf.Node("B", (0, 0, L), fixed="all", fluid="closed")]
+        m = pf.Model(fl, nodes, [pf.Hose("H", "A", "B", hose(ez))])
+        H = pf.frequency_response(m, f, "A:q", "A:p")["A:p"].values
+        np.testing.assert_allclose(H, -1j * 870.0 * c / Af / np.tan(w * L / c), rtol=1e-9)
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+             pf.Node("B", (0, 0, L), fluid="closed")]
+    m = pf.Model(fl, nodes, [pf.Hose("H", "A", "B", hose(Ez))])
+    th = pf.frequency_response(m, f, "B:mz", "B:rz")["B:rz"].values
+    k = w * np.sqrt(rho_t / G)
+    J = np.pi * (Ro ** 4 - Ri ** 4) / 2
+    np.testing.assert_allclose(th, np.tan(k * L) / (G * J * k), rtol=1e-9)

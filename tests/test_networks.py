@@ -217,7 +217,8 @@ def test_rotary_inertia_on_torsion_shaft():
     # with the disc (kind "lumped" where the disc dominates)
     tors = ds.frequency.values[np.isin(ds.kind.values, ("torsion", "lumped"))]
     G = E / (2 * (1 + NU))
-    GJ = G * sec.polar_inertia
+    Ri, Ro = DI / 2, DI / 2 + WALL
+    GJ = G * np.pi * (Ro ** 4 - Ri ** 4) / 2      # polar inertia of the annulus, here
     cT = math.sqrt(G / RHO_T)
 
     def g(w):  # the equation divided by w sin(w L / cT): continuous between poles of cot
@@ -257,8 +258,11 @@ def test_damped_accumulator_on_column():
     model = pf.Model(fl, nodes, [pf.Pipe("P", "A", "B", sec)])
     ds = pf.natural_frequencies(model, f_max=600.0, max_damping_ratio=0.5)
     got = np.asarray(ds.omega.values)[ds.kind.values != "bending"]
-    Ca, Ln = acc.compliance, acc.inertance(fl)
-    Z0 = 870.0 * c / sec.fluid_area
+    # gas law linearised about p_mean: Vg = V0 (p0/pm)^(1/n), Ca = Vg/(n pm);
+    # n = 1.4 (the Accumulator default); Ln is given
+    Vg = 0.32e-3 * (0.2e6 / 0.5e6) ** (1 / 1.4)
+    Ca, Ln = Vg / (1.4 * 0.5e6), 4e5
+    Z0 = 870.0 * c / (np.pi * 0.01 ** 2)           # Af of the 20 mm bore
     mp.mp.dps = 30
 
     def char(w, Rn):

@@ -21,10 +21,21 @@ def _ss_pipe(tube, oil, L=4.0):
 
 
 def _timoshenko(tube, oil, L, f_max):
-    m = tube.line_mass(oil)
-    r = tube.line_rotary_inertia(oil)
-    f = timoshenko_ss_frequencies(L, 200, tube.material.youngs_modulus, tube.material.shear,
-                                  tube.kappa, tube.wall_inertia, tube.wall_area, m, r)
+    """Closed-form pinned-pinned Timoshenko frequencies, with every section
+    property computed here from the raw inputs (radii, E, nu, densities),
+    not from pipefsi's derived properties."""
+    Ri = tube.inner_diameter / 2
+    Ro = Ri + tube.wall_thickness
+    E, nu, rho_t = tube.material.youngs_modulus, tube.material.poisson_ratio, \
+        tube.material.density
+    G = E / (2 * (1 + nu))
+    At, Af = np.pi * (Ro ** 2 - Ri ** 2), np.pi * Ri ** 2
+    It, If = np.pi * (Ro ** 4 - Ri ** 4) / 4, np.pi * Ri ** 4 / 4
+    m2 = (Ri / Ro) ** 2                       # Cowper (1966), hollow circle
+    kappa = 6 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
+    m = rho_t * At + oil.density * Af
+    r = rho_t * It + oil.density * If
+    f = timoshenko_ss_frequencies(L, 200, E, G, kappa, It, At, m, r)
     return f[f < f_max]
 
 
@@ -56,16 +67,17 @@ def test_high_frequency_bending_complete_and_exact(ss_modes):
 
 
 def test_high_frequency_other_families(ss_modes):
-    """Axial/liquid/torsion modes of the same pipe: nothing spurious.
+    """Torsion modes of the same pipe, and no damping.
 
-    Every non-bending mode must be a root of the decoupled axial (uz fixed at
-    A only: free-end wall with closed caps) or torsion (rz fixed at A, free at
-    B: f = (2n-1) c_T / 4L) problems; the torsion family is checked exactly
-    (rtol 1e-9: closed form), the axial/liquid count against a determinant of
-    the 4x4 axial block exponentiated with mpmath (independent of the solver).
+    The torsion problem (rz fixed at A, free at B) has ``f = (2n-1) c_T / 4L``
+    (closed form, rtol 1e-9).  The axial/liquid modes are not checked here
+    (an earlier docstring promised a count against an mpmath determinant
+    that was never made); the axial block has its own exact tests in
+    tests/test_validation_liquid.py (Delft Problem A, FDLL200).
     """
     tube, oil, ds = ss_modes
-    cT = np.sqrt(tube.material.shear / tube.material.density)
+    G = tube.material.youngs_modulus / (2 * (1 + tube.material.poisson_ratio))
+    cT = np.sqrt(G / tube.material.density)
     ref_t = (2 * np.arange(1, 40) - 1) * cT / (4 * 4.0)
     ref_t = ref_t[ref_t < F_MAX]
     tors = ds.frequency.values[ds.kind.values == "torsion"]
@@ -170,7 +182,6 @@ def test_rotation_invariance(tube, oil):
     assert f0.size == f1.size > 10
     np.testing.assert_allclose(f1, f0, rtol=1e-9)
     f = np.array([20.0, 250.0])
-    p0 = pf.frequency_response(m0, f, "A:q", ["D:q", "P2@0.3:p"]) if False else None
     r0 = pf.frequency_response(m0, f, "C:fz", ["C:ux", "C:uy", "C:uz", "B:p"])
     # the same physical load in the rotated model: unit force along Q ez
     comps = []
@@ -185,7 +196,6 @@ def test_rotation_invariance(tube, oil):
     u0 = np.stack([r0["C:ux"].values, r0["C:uy"].values, r0["C:uz"].values], axis=1)
     np.testing.assert_allclose(u1, u0 @ Q.T, rtol=1e-9, atol=1e-9 * np.abs(u0).max())
     np.testing.assert_allclose(p1, r0["B:p"].values, rtol=1e-9)
-    assert p0 is None
 
 
 def test_flow_source_and_pressure_end_closed_forms():
