@@ -81,6 +81,31 @@ def test_outputs_and_no_overwrite(tmp_path, capsys, suffix):
             np.testing.assert_array_equal(ds[n].values, H[n].values)
             assert ds[n].attrs["units"] == H[n].attrs["units"]
         assert ds.frequency.attrs["units"] == "Hz"
+    else:
+        H = pf.frequency_response(load(S1), np.linspace(1, 200, 9), "C2:fx",
+                                  ["ACC:p", "H@0.3:ux"])
+    if suffix == ".json":       # every field: dims, data (re/im), units, long names, attrs
+        d = json.loads(out.read_text())
+        assert d["attrs"]["excite"] == "C2:fx"
+        fr = d["coords"]["frequency"]
+        assert fr["dims"] == ["frequency"] and fr["attrs"]["units"] == "Hz"
+        np.testing.assert_array_equal(fr["data"], np.linspace(1, 200, 9))
+        for n, unit in (("ACC:p", "Pa/(N)"), ("H@0.3:ux", "m/(N)")):
+            v = d["data_vars"][n]
+            assert v["dims"] == ["frequency"] and v["attrs"]["units"] == unit
+            assert v["attrs"]["long_name"] == H[n].attrs["long_name"]
+            # JSON floats are written with repr: the round trip is exact
+            np.testing.assert_array_equal(np.array(v["data"]["real"])
+                                          + 1j * np.array(v["data"]["imag"]), H[n].values)
+    if suffix == ".csv":        # header and 12 significant digits (rel. error <= 5e-12)
+        lines = out.read_text().strip().splitlines()
+        assert lines[0] == "frequency_hz,ACC:p re,ACC:p im,H@0.3:ux re,H@0.3:ux im"
+        tab = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
+        assert tab.shape == (9, 5)
+        np.testing.assert_allclose(tab[:, 0], np.linspace(1, 200, 9), rtol=5e-12)
+        for k, n in ((1, "ACC:p"), (3, "H@0.3:ux")):
+            np.testing.assert_allclose(tab[:, k], H[n].values.real, rtol=5e-12, atol=0)
+            np.testing.assert_allclose(tab[:, k + 1], H[n].values.imag, rtol=5e-12, atol=0)
     before = out.read_bytes()
     rc, _, err = _run(capsys, *args)
     assert rc == 2 and "exists" in err and "--overwrite" in err and err.count("\n") == 1

@@ -121,3 +121,28 @@ def test_every_result_variable_has_units_and_long_name(ss):
         for name, var in ds.variables.items():
             assert "units" in var.attrs and "long_name" in var.attrs, name
     assert H.frequency.attrs["units"] == "Hz" and modes.frequency.attrs["units"] == "Hz"
+
+
+@pytest.mark.parametrize("band", [(0.0, 900.0), (250.0, 900.0), (450.0, 1100.0),
+                                  (610.0, 790.0)])
+def test_f_min_bands_against_closed_form(band):
+    """natural_frequencies on [f_min, f_max] returns exactly the modes inside.
+
+    A closed-closed liquid column (c = 1200 m/s given, L = 3 m) in a wall
+    that is massless and rigid (density 1e-3 kg/m^3, E = 1e18 Pa, nu = 0:
+    every structural mode lies far above 1e6 Hz): its whole spectrum is
+    ``n c / 2L = 200 n`` Hz.  Every mode in the band, with its count,
+    rtol 1e-10 (exact model); a band with none inside ([610, 790]) is empty.
+    """
+    f_min, f_max = band
+    fl = pf.Fluid(1000.0, 2.2e9)
+    mat = pf.Material(1e-3, 1e18, 0.0)
+    sec = pf.Section(0.05, mat, wall_thickness=0.004, wave_speed=1200.0)
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+             pf.Node("B", (0, 0, 3.0), fixed="all", fluid="closed")]
+    model = pf.Model(fl, nodes, [pf.Pipe("P", "A", "B", sec)])
+    ds = pf.natural_frequencies(model, f_max=f_max, f_min=f_min)
+    ref = 200.0 * np.arange(1, 10)
+    ref = ref[(ref >= f_min) & (ref <= f_max)]
+    assert ds.sizes["mode"] == ref.size
+    np.testing.assert_allclose(ds.frequency.values, ref, rtol=1e-10)
