@@ -305,7 +305,11 @@ F_LOW = 60.0    # Hz: a few modes of these 0.3-1.1 m lines
 def _eigen_invariance(net, f, pick):
     """Undamped networks: the natural frequencies below F_LOW do not change
     under a rigid motion (isotropic supports), a renaming/reordering/reversal
-    and a cut.  rtol 1e-9: eigenvalues are converged to ~1e-12 relative."""
+    and a cut.  rtol 1e-8: the accuracy the eigensolver states for an exact
+    model (docs/validation.md); a cut changes the solver's pieces, and a
+    near-double pair then moves by up to 1.6e-9 (found by the slow run,
+    test_regression_cut_near_double_pair).  A mode within 1e-6 of the band
+    edge may sit on either side of it: such a draw compares nothing."""
     ref = pf.natural_frequencies(build(net), F_LOW).frequency.values
     R = rotation(pick.draw)
     variants = [moved(net, R, np.array([3.0, -7.0, 11.0]))]
@@ -315,12 +319,14 @@ def _eigen_invariance(net, f, pick):
     lines = [i for i, e in enumerate(net.elements) if e["kind"] != "orifice"]
     variants.append(split(net, pick.draw(st.sampled_from(lines)), pick.draw(st.floats(0.1, 0.9))))
     for v in variants:
-        got = pf.natural_frequencies(build(v), F_LOW).frequency.values
-        # a mode within 1e-6 of the band edge may sit on either side of it
-        edge = np.abs(ref / F_LOW - 1) < 1e-6
-        if not edge.any():
-            assert got.size == ref.size, (jsonable(net), ref, got)
-            np.testing.assert_allclose(got, ref, rtol=1e-9)
+        _same_frequencies(ref, v)
+
+
+def _same_frequencies(ref, variant):
+    got = pf.natural_frequencies(build(variant), F_LOW).frequency.values
+    if not np.any(np.abs(ref / F_LOW - 1) < 1e-6):
+        assert got.size == ref.size, (jsonable(variant), ref, got)
+        np.testing.assert_allclose(got, ref, rtol=1e-8)
 
 
 test_eigen_invariance, test_eigen_invariance_many = _both(
@@ -383,3 +389,28 @@ def test_regression_split_hose_with_soft_accumulator():
                    "section": "hose"}],
         hose_hoop=2e8)
     _compare_at(build(net), build(split(net, 1, 0.5)), [2.0, 3.0], net, "N1", "fx", "N0")
+
+
+def test_regression_cut_near_double_pair():
+    """Found by test_eigen_invariance_many: a steel pipe and a hose at an
+    elbow with isotropic springs; the pairs at 18.2658/18.2682 Hz and
+    27.409 Hz moved by 1.6e-9 relative when the pipe was cut at 0.843 of its
+    length -- within the solver's stated accuracy (1e-8), beyond the 1e-9
+    the first version of the test assumed.  Kept with the corrected
+    tolerance: count and values of every mode below F_LOW."""
+    from strategies import Net
+    net = Net(nodes={
+        "N0": {"position": np.zeros(3), "fixed": set(TRANS + ROTS), "fluid": "closed"},
+        "N1": {"position": np.array([0.61949473, 0.53908209, 0.0]), "fixed": set(),
+               "springs": {x: 2e4 for x in TRANS}, "mass": 1.2224557894058723,
+               "inertia": np.diag([0.00059008, 0.00030884, 0.00026869])},
+        "N2": {"position": np.array([1.16030764, 1.0096009, 0.0]), "fixed": set(TRANS),
+               "springs": {x: 300.0 for x in ROTS}, "fluid": "closed"}},
+        elements=[{"name": "L1", "kind": "pipe", "start": "N0", "end": "N1",
+                   "section": "tube"},
+                  {"name": "L2", "kind": "hose", "start": "N1", "end": "N2",
+                   "section": "hose"}],
+        hose_hoop=2e8, damping="none")
+    ref = pf.natural_frequencies(build(net), F_LOW).frequency.values
+    assert ref.size >= 4
+    _same_frequencies(ref, split(net, 0, 0.8430345688173526))
