@@ -110,6 +110,28 @@ def _freqs(ds, kinds=None):
     return f[np.isin(np.asarray(ds["kind"].values), kinds)]
 
 
+def _whole_spectrum(section, fluid, L, f_max, axial, lateral_end_b):
+    """Every natural frequency of a straight pipe clamped at z = 0 below f_max.
+
+    A straight pipe's families decouple: ``axial`` (the axial/liquid roots,
+    given), bending in two planes (each root of the Timoshenko boundary
+    determinant twice, ``pipefsi.verify.references.lateral_characteristic``,
+    30-digit, end B ``lateral_end_b``) and torsion (``n c_T / 2L`` with the
+    end B held in rz, ``(2n - 1) c_T / 4L`` free).  The modes are compared
+    all together, so a spurious mode of any kind is caught, not filtered
+    away by pipefsi's own kind label.
+    """
+    from pipefsi.verify.references import beam_properties, lateral_characteristic, scan_roots
+    p = beam_properties(section, fluid)
+    lat = scan_roots(lambda f, lib: lateral_characteristic(f, p, L, "clamped", lateral_end_b,
+                                                           lib=lib),
+                     f_max, n_scan=6000, f_lo=0.2)
+    cT = math.sqrt(p["G"] / p["rho_t"])
+    n = np.arange(1, 200)
+    tors = n * cT / (2 * L) if lateral_end_b == "clamped" else (2 * n - 1) * cT / (4 * L)
+    return np.sort(np.concatenate([axial, np.repeat(lat, 2), tors[tors < f_max]]))
+
+
 def _multiplicities(ds):
     """Sizes of the solver's multiplets, in frequency order."""
     mult = np.asarray(ds["multiplet"].values)
@@ -479,15 +501,19 @@ def test_delft_problem_a_natural_frequencies(valve):
     alpha = nu Ri/(E e), 1/Ke = 1/K + 2 Ri/(E e)).  A sign-change scan with
     3000 points (step 0.05 Hz; roots are >= 9 Hz apart) brackets every root.
 
-    The single pipe also has bending/torsion modes (anchored valve); the
-    axial block is decoupled from them and selected by kind.  RTOL_EXACT.
+    The single pipe also has bending and torsion modes (held laterally and
+    in torsion at both ends): every mode of the band is compared with the
+    whole spectrum (``_whole_spectrum``), count and values.  RTOL_EXACT.
     """
     f_max = 150.0
     ds = pf.natural_frequencies(_delft_model(valve), f_max=f_max)
-    f = _freqs(ds, ["axial", "liquid"])
     ref = _delft_roots(valve, "thin", f_max)
-    assert f.size == ref.size == 7, (f, ref)
-    np.testing.assert_allclose(f, ref, rtol=RTOL_EXACT, atol=0)
+    assert ref.size == 7, ref
+    every = _whole_spectrum(_delft_section("thin"), pf.Fluid(DELFT["rho_f"], DELFT["K"]),
+                            DELFT["L"], f_max, ref, "clamped")
+    f = _freqs(ds)
+    assert f.size == every.size, (f, every)
+    np.testing.assert_allclose(f, every, rtol=RTOL_EXACT, atol=0)
 
 
 @pytest.mark.parametrize("wall", ["thin", pytest.param("thick", marks=pytest.mark.slow)])
@@ -510,11 +536,14 @@ def test_delft_wave_speeds_closed_closed(wall):
         assert round(cF, 1) == 1024.7 and round(cS, 1) == 5280.5, (cF, cS)
     L, f_max = DELFT["L"], 140.0
     ds = pf.natural_frequencies(_delft_model("anchored", wall=wall, end_a="closed"), f_max=f_max)
-    f = _freqs(ds, ["axial", "liquid"])
     ref = np.sort(np.concatenate([np.arange(1, 6) * cF / (2 * L), [cS / (2 * L)]]))
     assert ref[-1] < f_max < 6 * cF / (2 * L)
-    assert f.size == ref.size, (f, ref)
-    np.testing.assert_allclose(f, ref, rtol=RTOL_EXACT, atol=0)
+    # every mode of the band, bending and torsion included (_whole_spectrum)
+    every = _whole_spectrum(_delft_section(wall), pf.Fluid(DELFT["rho_f"], DELFT["K"]), L,
+                            f_max, ref, "clamped")
+    f = _freqs(ds)
+    assert f.size == every.size, (f, every)
+    np.testing.assert_allclose(f, every, rtol=RTOL_EXACT, atol=0)
 
 
 @pytest.mark.parametrize("valve", ["anchored", "free"])
