@@ -224,12 +224,11 @@ def test_fdll200(oil):
     (tan^2(wL/c) = r^2, complete root finding), cross-checked against the two
     closed-form families ``fdll200_families``.
 
-    The pipe is one element, so bending and torsion modes appear as well;
-    they are decoupled from the axial block in a straight pipe, and the
-    axial/liquid modes are selected by their kind (kinetic energy label).
-    First frequency 157.93981 Hz: the benchmark prints 8 digits, so it is
-    compared to 1e-7 relative (half a unit of the last digit is 3e-8); all
-    axial/liquid modes up to 1000 Hz to RTOL_EXACT.
+    The pipe is one element, so bending (clamped-free) and torsion modes
+    appear as well; every mode of the band is compared with the whole
+    spectrum (``_whole_spectrum``), count and values, to RTOL_EXACT.  The
+    first axial frequency 157.93981 Hz: the benchmark prints 8 digits, so it
+    is compared to 1e-7 relative (half a unit of the last digit is 3e-8).
     """
     d = FDLL200
     fluid = pf.Fluid(d["rho_f"], 2.2e9)      # K is overridden by the wave speed
@@ -239,12 +238,14 @@ def test_fdll200(oil):
              pf.Node("B", (0.0, 0.0, d["L"]), fluid="closed")]
     model = pf.Model(fluid, nodes, [pf.Pipe("P", "A", "B", sec)], name="FDLL200")
     ds = pf.natural_frequencies(model, f_max=1000.0)
-    f = _freqs(ds, ["axial", "liquid"])
     ref = fdll200_frequencies(1000.0)
     np.testing.assert_allclose(ref, fdll200_families(1000.0), rtol=1e-12)
-    assert abs(f[0] / 157.93981 - 1) < 1e-7, f[0]
-    assert f.size == ref.size == 4, (f, ref)
-    np.testing.assert_allclose(f, ref, rtol=RTOL_EXACT, atol=0)
+    assert abs(ref[0] / 157.93981 - 1) < 1e-7 and ref.size == 4, ref
+    every = _whole_spectrum(sec, fluid, d["L"], 1000.0, ref, "free")
+    f = _freqs(ds)
+    assert f.size == every.size, (f, every)
+    np.testing.assert_allclose(f, every, rtol=RTOL_EXACT, atol=0)
+    assert np.min(np.abs(f / 157.93981 - 1)) < 1e-7
 
 
 # ---------------------------------------------------------------------------
