@@ -76,13 +76,17 @@ def _modes(ds, kind):
             np.asarray(ds["damping_ratio"].values)[sel])
 
 
-def _bending_pairs(ds, kinds=("bending",)):
-    """Bending frequencies of a straight round pipe come in x/y pairs: check the
-    pairing (same multiplet, equal to rounding) and return one of each pair.
+def _bending_pairs(ds):
+    """Every mode of the band, as x/y pairs: check the pairing (same
+    multiplet, equal to rounding) and return one of each pair.
 
-    ``kinds``: mode labels to take (a tip mass can carry most of the kinetic
-    energy of the first bending mode, which is then labelled "lumped")."""
-    f, mult, _ = _modes(ds, kinds)
+    The callers choose bands below the first axial, liquid and torsion
+    frequency, so every mode in the band must be a bending root: all are
+    taken, whatever pipefsi's kind label says, and compared with the
+    bending reference with their count (a spurious mode of any kind, or a
+    mislabelled one, makes the count or a value fail)."""
+    f = np.asarray(ds["frequency"].values)
+    mult = np.asarray(ds["multiplet"].values)
     assert f.size % 2 == 0, f"odd number of bending modes: {f}"
     f1, f2 = f[0::2], f[1::2]
     # a double root: both copies agree to rounding and are one multiplet
@@ -333,8 +337,8 @@ def test_cantilever_tip_mass(mass_ratio, water, slender):
     model = _straight(water, slender, L, "all", (), mass_b=M)
     ds = pf.natural_frequencies(model, f_max=f_max)
     # the axial tip-mass mode (~280 Hz) and torsion are far above f_max, so
-    # every "lumped" mode in band is a bending mode dominated by the mass
-    f_t = _bending_pairs(ds, kinds=("bending", "lumped"))
+    # every mode in band is a bending mode (some dominated by the mass)
+    f_t = _bending_pairs(ds)
     ref = _scan_roots(lambda f, lib: _lateral_char(f, p, L, "clamped", "free", tip_mass=M,
                                                    lib=lib), f_max)
     assert f_t.size == ref.size == f_e.size == 3, (f_t, ref, f_e)
