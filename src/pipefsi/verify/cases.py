@@ -367,13 +367,64 @@ def _freq_rows(case, label, computed, reference, tol=RTOL_EXACT, note=EXACT, cou
 
 def _pairs(f):
     """Bending frequencies of a round straight pipe come in x/y pairs: one of
-    each pair and the largest relative split within a pair."""
+    each pair and the largest relative split within a pair.
+
+    The bending cases pass *every* mode of a band chosen below the first
+    axial, liquid and torsion frequency, not the modes labelled bending: a
+    spurious or mislabelled mode then breaks the pairing or the count."""
     f = np.asarray(f, dtype=float)
     if f.size % 2:
         return f, math.inf
     a, b = f[0::2], f[1::2]
     split = float(np.max(np.abs(a - b) / b)) if f.size else 0.0
     return 0.5 * (a + b), split
+
+
+def _lateral_end(node):
+    """Lateral end condition of a straight pipe's end node, or None if mixed."""
+    held = node.fixed & {"ux", "uy", "rx", "ry"}
+    if held == {"ux", "uy", "rx", "ry"}:
+        return "clamped"
+    if held == {"ux", "uy"}:
+        return "pinned"
+    return "free" if not held else None
+
+
+def _whole_spectrum_rows(case, model, ds, f_max, axial):
+    """Every mode of the band against the whole spectrum of a straight pipe.
+
+    A straight pipe's families decouple: ``axial`` (the axial/liquid roots of
+    the case's own reference), bending in two planes (each root of the
+    30-digit Timoshenko boundary determinant twice, ends from the nodes'
+    supports) and torsion (``n c_T / 2L`` with both ends held in rz or both
+    free, ``(2n - 1) c_T / 4L`` with one).  The rows compare all modes, so a
+    spurious mode of any kind is caught instead of filtered away by its
+    label.
+    """
+    sec, L = _pipe(model)
+    (el,) = [e for e in model.elements if hasattr(e, "section")]
+    a, b = model.node(el.start), model.node(el.end)
+    e0, eL = _lateral_end(a), _lateral_end(b)
+    if e0 is None or eL is None or e0 == eL == "free" or a.mass or b.mass:
+        return []
+    p = ref.beam_properties(sec, model.fluid)
+    lat = ref.scan_roots(lambda f, lib: ref.lateral_characteristic(f, p, L, e0, eL, lib=lib),
+                         f_max, n_scan=4000)
+    cT = math.sqrt(p["G"] / p["rho_t"])
+    n = np.arange(1, 400)
+    held = ("rz" in a.fixed) + ("rz" in b.fixed)
+    tors = (2 * n - 1) * cT / (4 * L) if held == 1 else n * cT / (2 * L)
+    whole = np.sort(np.concatenate([np.asarray(axial, float), np.repeat(lat, 2),
+                                    tors[tors <= f_max]]))
+    f = _sel(ds)
+    dev = float(np.max(np.abs(f / whole - 1))) if f.size == whole.size and f.size else \
+        (0.0 if f.size == whole.size else math.inf)
+    return [Row(case, "every mode in the band: number of modes", float(whole.size),
+                float(f.size), 0.0, "abs", "all modes of every kind against the whole "
+                "spectrum (axial block, both bending planes by the exact Timoshenko "
+                "determinant, torsion closed form): none missed, none extra"),
+            Row(case, "every mode in the band: max |f/f_ref - 1|", 0.0, dev, RTOL_EXACT,
+                "abs", EXACT)]
 
 
 def _pair_row(case, split, label="bending"):
@@ -505,6 +556,17 @@ def _wave_speeds(case, speeds, printed, f_max=None):
         rows = _wave_speed_rows(case, L, f["F"], f["S"], cF, cS,
                                 [(lab, v, d, f[k]) for lab, v, d, k in printed], n_liq, n_ax)
         refs = np.sort(np.r_[np.arange(1, n_liq + 1) * cF, np.arange(1, n_ax + 1) * cS]) / (2 * L)
+        if math.isnan(cS):   # nu = 0: the wall's axial waves, sqrt(E/rho_t), on their own
+            cw = math.sqrt(sec.material.youngs_modulus / sec.material.density)
+            wall = np.arange(1, int(fm // (cw / (2 * L))) + 1) * cw / (2 * L)
+            axial = np.sort(np.r_[refs, wall])
+        else:
+            axial = refs
+        if fm <= 1000.0:
+            # above ~1 kHz the float64 scan of the Timoshenko determinant misses
+            # roots of a 2 m pipe (1158 Hz of seed_pipe_wave_speeds): no whole-
+            # spectrum rows there (docs/reliability.md)
+            rows += _whole_spectrum_rows(case, m, ds, fm, axial)
         return Outcome(rows, {"ds": ds, "ref": refs, "f_max": fm})
     return run
 
@@ -557,6 +619,7 @@ def _delft_a(case, valve):
         f = _sel(ds, ["axial", "liquid"])
         refs = ref.delft_problem_a_frequencies(valve, "thin", f_max, data=data)
         rows = _freq_rows(case, "axial block", f, refs)
+        rows += _whole_spectrum_rows(case, m, ds, f_max, refs)
         # forced response: off-resonance points and 1e-4 beside the first 3 peaks
         import pipefsi as pf
         fp = np.sort(np.concatenate([[0.7, 9.0, 47.0, 101.0], refs[:3] * (1 - 1e-4),
@@ -618,6 +681,7 @@ def _run_fdll200(models):
     rows.append(Row(case, "closed-form families vs general axial FSI equation: max rel. diff",
                     0.0, float(np.max(np.abs(fam / full - 1))) if fam.size == full.size else math.inf,
                     1e-12, "abs", "two independent reference forms agree (30-digit roots)"))
+    rows += _whole_spectrum_rows(case, m, ds, f_max, fam)
     return Outcome(rows, {"ds": ds, "ref": fam})
 
 
@@ -639,8 +703,16 @@ def _run_torsion(models):
     ds = _modes(m, f_max)
     refs = ref.torsion_fixed_fixed_frequencies(L, sec.material.shear_modulus, sec.material.density, 3)
     refs = refs[refs <= f_max]
-    return Outcome(_freq_rows(case, "torsion", _sel(ds, ["torsion"]), refs),
-                   {"ds": ds, "ref": refs})
+    rows = _freq_rows(case, "torsion", _sel(ds, ["torsion"]), refs)
+    # the axial block of a closed, anchored pipe: n c_F / 2L and n c_S / 2L exactly
+    mat, Ri = sec.material, sec.inner_diameter / 2
+    cF, cS = ref.axial_4eq_wave_speeds(Ri, Ri + sec.thickness, mat.youngs_modulus,
+                                       mat.poisson_ratio, mat.density, m.fluid.bulk_modulus,
+                                       m.fluid.density, wall=sec.wall)
+    n = np.arange(1, 200)
+    axial = np.sort(np.r_[n * cF, n * cS] / (2 * L))
+    rows += _whole_spectrum_rows(case, m, ds, f_max, axial[axial <= f_max])
+    return Outcome(rows, {"ds": ds, "ref": refs})
 
 
 def _plot_torsion(ax, out, models):
@@ -680,7 +752,7 @@ def _beam(case, file):
         f_e = ref.euler_frequencies(bl, L, p["EI"], p["m"])
         f_max = 1.05 * f_e[2]
         ds = _modes(m, f_max)
-        f_t, split = _pairs(_sel(ds, ["bending"]))
+        f_t, split = _pairs(_sel(ds))
         exact = ref.scan_roots(lambda f, lib: ref.lateral_characteristic(f, p, L, e0, eL, lib=lib),
                                f_max)
         rows = _freq_rows(case, "exact Timoshenko", f_t, exact)
@@ -727,7 +799,7 @@ def _run_tip_mass(models):
     ds = _modes(m, f_max)
     # the axial tip-mass mode and torsion are far above f_max: every "lumped"
     # mode in band is a bending mode dominated by the mass
-    f_t, split = _pairs(_sel(ds, ["bending", "lumped"]))
+    f_t, split = _pairs(_sel(ds))
     exact = ref.scan_roots(lambda f, lib: ref.lateral_characteristic(
         f, p, L, "clamped", "free", tip_mass=M, lib=lib), f_max)
     rows = _freq_rows(case, "exact Timoshenko + tip mass", f_t, exact)
@@ -757,7 +829,7 @@ def _run_shell(models):
         sec, L = _pipe(m)
         p = ref.beam_properties(sec, m.fluid)
         ds = _modes(m, 1.3 * f_ref)
-        f_b, split = _pairs(_sel(ds, ["bending"]))
+        f_b, split = _pairs(_sel(ds))
         exact = ref.scan_roots(lambda f, lib: ref.lateral_characteristic(f, p, L, e0, eL, lib=lib),
                                1.3 * f_ref, n_scan=600, f_lo=5.0)
         rows += _freq_rows(case, f"{label}, exact Timoshenko", f_b, exact)
