@@ -245,3 +245,30 @@ def test_errors_in_requests(tube, oil):
         pf.frequency_response(m, [10.0], "B:p", "B:uz")
     with pytest.raises(pf.ModelError, match="f_max"):
         pf.natural_frequencies(m, f_max=-1.0)
+
+
+def test_internal_forces_and_moments_along_an_element(tube, oil):
+    """A cantilever (clamped at A, z = 0 to L) under unit tip loads at a
+    quasi-static frequency: statics of the part beyond the section gives
+    the internal force and moment the downstream part exerts on the
+    upstream one (the convention of pipefsi.state): tip force fx -> ``Fx(s)
+    = 1``, ``My(s) = L - s``; tip force fy -> ``Fy = 1``, ``Mx = -(L - s)``;
+    axial fz -> ``Fz = 1``; tip moment mz -> ``Mz = 1``, at five stations.
+    At 1e-3 Hz the inertia forces are (f / f_1)^2 ~ 1e-8 of the static ones
+    (first bending frequency ~12 Hz); rtol 1e-7."""
+    L = 1.1
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+             pf.Node("B", (0, 0, L), fluid="closed")]
+    m = pf.Model(oil, nodes, [pf.Pipe("P", "A", "B", tube)])
+    s = np.array([0.0, 0.2, 0.55, 0.9, L])
+    f = [1e-3]
+    cases = {"B:fx": {"fx": np.ones(5), "my": L - s, "fy": 0 * s, "mx": 0 * s},
+             "B:fy": {"fy": np.ones(5), "mx": -(L - s), "fx": 0 * s, "my": 0 * s},
+             "B:fz": {"fz": np.ones(5), "mx": 0 * s, "my": 0 * s},
+             "B:mz": {"mz": np.ones(5), "fx": 0 * s, "fy": 0 * s}}
+    for exc, expect in cases.items():
+        resp = [f"P@{x:g}:{q}" for q in expect for x in s]
+        H = pf.frequency_response(m, f, exc, resp)
+        for q, val in expect.items():
+            got = np.array([H[f"P@{x:g}:{q}"].values[0] for x in s])
+            np.testing.assert_allclose(got, val, rtol=1e-7, atol=1e-7 * L)
