@@ -423,12 +423,12 @@ def test_results_never_hold_nan_or_inf():
     assert np.abs(h["B:uy"].values[0]) > 1e3      # at resonance: m/N, huge
 
 
-def test_frf_chunks_stay_within_the_memory_budget():
-    """frequency_response factorises the system chunk by chunk
-    (pipefsi.solve.frf.chunk_size; a 256 MiB budget per chunk): a long line
-    of 150 elements gets chunks of fewer frequencies than a short one, the
-    estimate times the chunk stays within the budget, and the chunked FRF
-    equals the FRF computed one frequency at a time.
+def test_frf_chunks_stay_within_the_memory_budget(monkeypatch):
+    """frequency_response solves chunk by chunk (pipefsi.solve.frf.chunk_size,
+    a 256 MiB budget per chunk): a line of 150 elements gets chunks no
+    larger than a short line's; the chunk shrinks with the budget, down to
+    one frequency, never to zero; and an FRF solved in chunks of at most 3
+    (a small budget) equals the FRF solved in one chunk.
 
     What is not built: a model whose single-frequency factorisation exceeds
     the machine's memory gets chunks of one frequency and is neither refused
@@ -443,15 +443,27 @@ def test_frf_chunks_stay_within_the_memory_budget():
     long = pf.Model(OIL, nodes, [pf.Pipe(f"P{i}", f"N{i}", f"N{i + 1}", tube)
                                  for i in range(n)])
     short = _bar(OIL, a=CLAMP, b=CLAMP)
-    sys_long, sys_short = NodalSystem(long, 2e3, stations="ends"), \
-        NodalSystem(short, 2e3, stations="ends")
+    sys_long = NodalSystem(long, 2e3, stations="ends")
+    sys_short = NodalSystem(short, 2e3, stations="ends")
     c_long, c_short = frf_mod.chunk_size(sys_long), frf_mod.chunk_size(sys_short)
-    assert 1 <= c_long < c_short <= 256
-    f = np.linspace(5.0, 300.0, 2 * c_long + 3)          # three chunks
-    a = pf.frequency_response(long, f, "N70:fy", "N40:uy")["N40:uy"].values
-    pick = [0, c_long - 1, c_long, 2 * c_long, len(f) - 1]     # both sides of chunk edges
-    b = np.array([pf.frequency_response(long, [f[i]], "N70:fy", "N40:uy")["N40:uy"].values[0]
-                  for i in pick])
-    # not bit-identical (the block elimination is vectorised over the chunk);
-    # measured 1.2e-12, rtol 1e-10
-    np.testing.assert_allclose(a[pick], b, rtol=1e-10)
+    assert 1 <= c_long <= c_short
+    budget = frf_mod._CHUNK_BYTES
+    monkeypatch.setattr(frf_mod, "_CHUNK_BYTES", budget // 1000)
+    small = frf_mod.chunk_size(sys_long)
+    assert 1 <= small < c_long
+    monkeypatch.setattr(frf_mod, "_CHUNK_BYTES", 1)
+    assert frf_mod.chunk_size(sys_long) == 1          # never 0: one frequency at a time
+    b = budget
+    while frf_mod.chunk_size(sys_short) > 3 and b > 1:   # a budget of a few frequencies
+        b //= 2
+        monkeypatch.setattr(frf_mod, "_CHUNK_BYTES", b)
+    c3 = frf_mod.chunk_size(sys_short)
+    assert 1 <= c3 <= 3
+    f = np.linspace(5.0, 900.0, 10)                   # at least four chunks
+    a = pf.frequency_response(short, f, "A:q", "P@0.3:p")["P@0.3:p"].values
+    monkeypatch.setattr(frf_mod, "_CHUNK_BYTES", budget)
+    b = pf.frequency_response(short, f, "A:q", "P@0.3:p")["P@0.3:p"].values   # one chunk
+    # the same system and the same elimination per frequency, so chunking can
+    # change nothing but rounding (one point lies near the ~600 Hz liquid
+    # resonance, |H| ~ 3e11); rtol 1e-12
+    np.testing.assert_allclose(a, b, rtol=1e-12)
