@@ -146,3 +146,47 @@ def test_f_min_bands_against_closed_form(band):
     ref = ref[(ref >= f_min) & (ref <= f_max)]
     assert ds.sizes["mode"] == ref.size
     np.testing.assert_allclose(ds.frequency.values, ref, rtol=1e-10)
+
+
+def test_damped_mode_shapes_and_energy_shares():
+    """A column open to a reservoir at z = 0 (P = 0), an accumulator with a
+    lossy neck at the closed end z = L, in a nu = 0 wall held at the nodes
+    (the liquid decouples from the wall exactly): the damped modes have
+    complex omega, and each one's pressure is ``P(z) ~ sin(k z)`` with the
+    complex ``k = omega / c``; the liquid displacement ``w = P' / (rho_f
+    omega^2)``.  Energy shares (kinetic, at |omega|): liquid ``rho_f Af
+    int |w|^2 dz`` against the neck's ``Ln |Af w(L)|^2`` (the volume the
+    liquid pushes into the accumulator), with the integral by Simpson's rule
+    on 401 points (error < 1e-10).  Shapes rtol 1e-8 of the largest value,
+    shares 1e-6 (the solver's 4-point Gauss quadrature per piece, cf. the
+    normalisation test); the wall takes no energy (< 1e-12)."""
+    from scipy.integrate import simpson
+    fl = pf.Fluid(870.0, 1.4e9)
+    mat = pf.Material(7850.0, 2.1e11, 0.0)
+    c, L = 1300.0, 2.5
+    sec = pf.Section(0.02, mat, wall_thickness=0.003, wave_speed=c)
+    Af = np.pi * 0.01 ** 2
+    acc = pf.Accumulator(0.2e6, 0.32e-3, 0.5e6, neck_inertance=4e5, neck_resistance=2e7)
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="open"),
+             pf.Node("B", (0, 0, L), fixed="all", fluid="closed", accumulator=acc)]
+    model = pf.Model(fl, nodes, [pf.Pipe("P", "A", "B", sec)])
+    ds = pf.natural_frequencies(model, f_max=600.0, max_damping_ratio=0.5)
+    liq = np.flatnonzero(np.abs(ds.damping_ratio.values) > 1e-6)    # the damped (liquid) modes
+    assert liq.size >= 3
+    z = np.linspace(0.0, L, 401)
+    sh = pf.mode_shapes(model, ds.isel(mode=liq), points=[("P", float(x)) for x in z])
+    for j, w in enumerate(ds.omega.values[liq]):
+        k = w / c
+        P = sh.state.values[j, :, 12]
+        ref = np.sin(k * z)
+        a = (np.conj(ref) @ P) / (np.conj(ref) @ ref)
+        assert np.abs(P - a * ref).max() <= 1e-8 * np.abs(P).max()
+        wl = a * k * np.cos(k * z) / (870.0 * w ** 2)
+        e_liq = 870.0 * Af * simpson(np.abs(wl) ** 2, x=z)
+        e_neck = 4e5 * np.abs(Af * wl[-1]) ** 2
+        share = ds.energy_share.isel(mode=liq[j])
+        assert float(share.sel(energy_kind="axial_liquid")) == pytest.approx(
+            e_liq / (e_liq + e_neck), rel=1e-6)
+        assert float(share.sel(energy_kind="lumped")) == pytest.approx(
+            e_neck / (e_liq + e_neck), rel=1e-6)
+        assert float(share.sel(energy_kind="axial_wall")) < 1e-12
