@@ -222,3 +222,32 @@ def test_orifice_operating_point_and_laminar_neck():
         pf.Orifice("V", "A", "B", resistance=1e9, diameter=0.004)
     with pytest.raises(pf.ModelError, match="all of"):
         pf.Orifice("V", "A", "B", diameter=0.004)
+
+
+def test_friction_acts_on_the_relative_motion_of_liquid_and_wall():
+    """A short closed pipe full of viscous oil rides on an axial spring as a
+    rigid body.  Wall friction depends on the liquid's motion *relative to
+    the wall*; here the liquid moves with the wall up to its compressibility,
+    so the mode is ``f = sqrt(k / (m_wall + m_liquid)) / 2 pi`` (closed form,
+    rigid body) and almost undamped: the relative motion is of order (f /
+    f_column)^2 ~ 1e-4, the dissipation its square.  Friction taken on the
+    absolute liquid velocity would resist the whole liquid's motion at
+    17 Hz, where the Stokes layer (sqrt(2 nu / omega) ~ 1 mm) is an eighth
+    of the radius: a damping ratio of order 1e-2, not 1e-5.
+    Frequency rtol 5e-4 (the compressibility and wall-strain corrections,
+    (f/f_column)^2 ~ 1e-4); damping ratio < 1e-5."""
+    oil = pf.Fluid(870.0, 1.4e9, viscosity=0.05)
+    steel = pf.Material(7850.0, 2.07e11, 0.3)
+    tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
+    L, k = 0.5, 4e3
+    held = ["ux", "uy", "rx", "ry", "rz"]
+    nodes = [pf.Node("A", (0, 0, 0), fixed=held, springs={"uz": k}, fluid="closed"),
+             pf.Node("B", (0, 0, L), fixed=held, fluid="closed")]
+    m = pf.Model(oil, nodes, [pf.Pipe("P", "A", "B", tube)])
+    Ri, Ro = 16.5e-3 / 2, 16.5e-3 / 2 + 1.2e-3
+    mass = (7850.0 * np.pi * (Ro ** 2 - Ri ** 2) + 870.0 * np.pi * Ri ** 2) * L
+    f0 = math.sqrt(k / mass) / (2 * math.pi)
+    ds = pf.natural_frequencies(m, f_max=3 * f0, max_damping_ratio=0.5)
+    assert ds.sizes["mode"] == 1
+    assert float(ds.frequency.values[0]) == pytest.approx(f0, rel=5e-4)
+    assert abs(float(ds.damping_ratio.values[0])) < 1e-5
