@@ -233,7 +233,7 @@ def test_friction_acts_on_the_relative_motion_of_liquid_and_wall():
     f_column)^2 ~ 1e-4, the dissipation its square.  Friction taken on the
     absolute liquid velocity would resist the whole liquid's motion at
     17 Hz, where the Stokes layer (sqrt(2 nu / omega) ~ 1 mm) is an eighth
-    of the radius: a damping ratio of order 1e-2, not 1e-5.
+    of the radius: a damping ratio far above 1e-5.
     Frequency rtol 5e-4 (the compressibility and wall-strain corrections,
     (f/f_column)^2 ~ 1e-4); damping ratio < 1e-5."""
     oil = pf.Fluid(870.0, 1.4e9, viscosity=0.05)
