@@ -546,3 +546,44 @@ def test_water_hammer_example(tmp_path, capsys):
         errs = res[valve]["plateau_errors"]
         assert set(errs) == {"B:p", water_hammer.WALL_VELOCITY[valve]}
         assert max(errs.values()) < RTOL_PLATEAU, errs
+
+
+@pytest.mark.slow
+def test_3d_frame_bending_transient_against_fourier_synthesis():
+    """A damped 3-D frame (three pipes at right angles, dampers on every free
+    DOF, viscous oil) under a 40 ms half-sine force: the transient (numerical
+    inverse Laplace transform) against another method, the Fourier synthesis
+    ``y(t) = IFFT[H(omega) F(omega)]`` of the frequency response on a 16 s
+    window (2^16 samples, 2 kHz band; the response has decayed to < 2e-4 of
+    its peak by its end, so the wrap-around is below that), with the
+    half-sine's spectrum in closed form.  Both use the same band (dt =
+    0.25 ms).  Measured: bending displacements 6e-5 of their peak, pressure
+    at the far end 1.2e-3 (its liquid modes are lightly damped and carry
+    content near the band edge, which the Lanczos window smooths);
+    tolerances 2e-4 and 3e-3."""
+    oil = pf.Fluid(870.0, 1.4e9, viscosity=0.05)
+    steel = pf.Material(7850.0, 2.07e11, 0.3)
+    tube = pf.Section(16.5e-3, steel, wall_thickness=1.2e-3)
+    rot = {d: 0.05 for d in ("rx", "ry", "rz")}
+    dmp = {d: 20.0 for d in ("ux", "uy", "uz")} | rot
+    nodes = [pf.Node("A", (0, 0, 0), fixed="all", fluid="closed"),
+             pf.Node("B", (0, 0, 0.8), dampers=dmp, mass=0.3),
+             pf.Node("C", (0.6, 0, 0.8), dampers=dmp, springs={"uy": 2e4}),
+             pf.Node("D", (0.6, 0.5, 0.8), fixed=["ux", "uy", "uz"], fluid="closed",
+                     dampers=rot)]
+    m = pf.Model(oil, nodes, [pf.Pipe("P1", "A", "B", tube), pf.Pipe("P2", "B", "C", tube),
+                              pf.Pipe("P3", "C", "D", tube)])
+    tau, resp = 0.04, ["C:ux", "C:uz", "D:p"]
+    ds = pf.transient(m, "B:fy", f"halfsine:{tau}", resp, t_max=0.5, dt=2.5e-4)
+    N, h = 2 ** 16, 2.5e-4
+    f = np.fft.rfftfreq(N, h)
+    w = 2 * np.pi * f
+    a = np.pi / tau      # int_0^tau sin(a t) e^{-j w t} dt; w = a is not on the grid
+    F = a * (1 + np.exp(-1j * w * tau)) / (a ** 2 - w ** 2)
+    H = pf.frequency_response(m, np.r_[1e-4, f[1:]], "B:fy", resp)   # 1e-4 Hz: the static limit
+    tt = np.arange(N) * h
+    for r, tol in (("C:ux", 2e-4), ("C:uz", 2e-4), ("D:p", 3e-3)):
+        y = np.fft.irfft(H[r].values * F, n=N) / h
+        assert np.abs(y[-2000:]).max() < 2e-4 * np.abs(y).max()      # decayed: no wrap-around
+        ref = np.interp(ds.time.values, tt, y)
+        assert np.abs(ds[r].values - ref).max() < tol * np.abs(ref).max(), r
