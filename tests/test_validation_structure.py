@@ -76,13 +76,17 @@ def _modes(ds, kind):
             np.asarray(ds["damping_ratio"].values)[sel])
 
 
-def _bending_pairs(ds, kinds=("bending",)):
-    """Bending frequencies of a straight round pipe come in x/y pairs: check the
-    pairing (same multiplet, equal to rounding) and return one of each pair.
+def _bending_pairs(ds):
+    """Every mode of the band, as x/y pairs: check the pairing (same
+    multiplet, equal to rounding) and return one of each pair.
 
-    ``kinds``: mode labels to take (a tip mass can carry most of the kinetic
-    energy of the first bending mode, which is then labelled "lumped")."""
-    f, mult, _ = _modes(ds, kinds)
+    The callers choose bands below the first axial, liquid and torsion
+    frequency, so every mode in the band must be a bending root: all are
+    taken, whatever pipefsi's kind label says, and compared with the
+    bending reference with their count (a spurious mode of any kind, or a
+    mislabelled one, makes the count or a value fail)."""
+    f = np.asarray(ds["frequency"].values)
+    mult = np.asarray(ds["multiplet"].values)
     assert f.size % 2 == 0, f"odd number of bending modes: {f}"
     f1, f2 = f[0::2], f[1::2]
     # a double root: both copies agree to rounding and are one multiplet
@@ -245,6 +249,13 @@ SHELL_TOL = {"clamped-pinned": 0.03}  # expected accuracy of beam theory: "about
 # first assertion of the test -- is +3.26 % above the shell value, beyond the
 # "about 3 %" expected of beam theory.
 _KNOWN_BEAM_VS_SHELL = {"clamped-pinned"}
+# The known beam-vs-shell difference is measured +3.263 % (clamped-pinned);
+# a Timoshenko beam of L/R = 20 cannot be further from thin-shell theory
+# than about 4 % for the first mode (Timoshenko's shear correction is
+# O((R/L)^2) ~ 0.25 %, the remaining shell effect is the end condition),
+# so the row is an expected failure only inside this bound: beyond it,
+# something else is wrong and the test fails.
+KNOWN_SHELL_BOUND = 0.04
 
 
 def _empty_pipe():
@@ -289,7 +300,7 @@ def test_code_aster_shell_reference(ends, record_property):
     print(f"{ends}: beam {f_b[0]:.6f} Hz, shell {f_ref} Hz, difference {100 * rel:+.4f} %")
     record_property("shell_rel_diff", rel)
     tol = SHELL_TOL.get(ends, 0.01)
-    if ends in _KNOWN_BEAM_VS_SHELL and abs(rel) >= tol:
+    if ends in _KNOWN_BEAM_VS_SHELL and tol <= abs(rel) < KNOWN_SHELL_BOUND:
         pytest.xfail(f"{ends}: Timoshenko beam {f_b[0]:.3f} Hz (exact Timoshenko, checked) vs "
                      f"shell {f_ref} Hz: {100 * rel:+.3f} %, beyond the stated {100 * tol:g} % "
                      "expected of beam theory (beam model vs shell, not a solver error)")
@@ -326,8 +337,8 @@ def test_cantilever_tip_mass(mass_ratio, water, slender):
     model = _straight(water, slender, L, "all", (), mass_b=M)
     ds = pf.natural_frequencies(model, f_max=f_max)
     # the axial tip-mass mode (~280 Hz) and torsion are far above f_max, so
-    # every "lumped" mode in band is a bending mode dominated by the mass
-    f_t = _bending_pairs(ds, kinds=("bending", "lumped"))
+    # every mode in band is a bending mode (some dominated by the mass)
+    f_t = _bending_pairs(ds)
     ref = _scan_roots(lambda f, lib: _lateral_char(f, p, L, "clamped", "free", tip_mass=M,
                                                    lib=lib), f_max)
     assert f_t.size == ref.size == f_e.size == 3, (f_t, ref, f_e)
