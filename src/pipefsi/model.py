@@ -398,18 +398,48 @@ class Model:
         return d / np.linalg.norm(d)
 
     def radius(self, element: str) -> float:
-        """Bend radius [m] (``inf`` for a straight element)."""
+        """Bend radius [m] (``inf`` for a straight element).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
         el = self.element(element)
         if not isinstance(el, Bend):
             return math.inf
         return float(np.linalg.norm(self.position(el.start) - np.array(el.center)))
 
     def curvature(self, element: str) -> float:
-        """``1 / radius`` [1/m] (0 for a straight element)."""
+        """``1 / radius`` [1/m] (0 for a straight element).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
         return 1.0 / self.radius(element)
 
     def flexibility(self, element: str) -> float:
-        """Flexibility factor ``k`` of a line element in use (1 for a straight pipe)."""
+        """Flexibility factor ``k`` of a line element in use (1 for a straight pipe).
+
+        A rule (``"B31.3"``, ``"B31J"``) is evaluated for the bend's section,
+        radius and mean pressure (:func:`pipefsi.elements.bend.flexibility_factor`).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
         el = self.element(element)
         if not isinstance(el, Bend):
             return 1.0
@@ -422,11 +452,21 @@ class Model:
     def frame(self, element: str, s: float | np.ndarray = 0.0) -> np.ndarray:
         """Local frame of a line element at arc length ``s`` [m].
 
-        Returns ``(3, 3)`` (or ``s.shape + (3, 3)``): columns ``ex, ey, ez`` in
-        the global frame, ``ez`` the tangent.  A straight element's frame is
-        :func:`pipefsi.state.frame_rotation` of its axis; a bend's is ``ez``
-        the tangent, ``ex`` towards the centre, ``ey`` normal to its plane,
-        turning about ``ey``: ``frame(0) @ ry_rotation(s / R)``.
+        A straight element's frame is :func:`pipefsi.state.frame_rotation` of
+        its axis; a bend's is ``ez`` the tangent, ``ex`` towards the centre,
+        ``ey`` normal to its plane, turning about ``ey``:
+        ``frame(0) @ ry_rotation(s / R)``.
+
+        Parameters
+        ----------
+        element : str
+        s : float or array
+            Distance along the element from its start node [m].
+
+        Returns
+        -------
+        (3, 3) or s.shape + (3, 3) ndarray
+            Columns ``ex, ey, ez`` in the global frame, ``ez`` the tangent.
         """
         from .elements.bend import ry_rotation
         from .state import frame_rotation
@@ -445,7 +485,18 @@ class Model:
         return R0 @ ry_rotation(s / self.radius(element))
 
     def point(self, element: str, s: float | np.ndarray) -> np.ndarray:
-        """Global position [m] at arc length ``s`` along an element, shape ``s.shape + (3,)``."""
+        """Global position [m] at arc length ``s`` along an element.
+
+        Parameters
+        ----------
+        element : str
+        s : float or array
+            Distance along the element from its start node [m].
+
+        Returns
+        -------
+        s.shape + (3,) ndarray
+        """
         el = self.element(element)
         s = np.asarray(s, dtype=float)
         x0 = self.position(el.start)
