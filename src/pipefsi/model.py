@@ -403,7 +403,10 @@ class Model:
         Parameters
         ----------
         element : str
-            Element name.
+
+        Returns
+        -------
+        float
         """
         el = self.element(element)
         if not isinstance(el, Bend):
@@ -416,17 +419,26 @@ class Model:
         Parameters
         ----------
         element : str
-            Element name.
+
+        Returns
+        -------
+        float
         """
         return 1.0 / self.radius(element)
 
     def flexibility(self, element: str) -> float:
         """Flexibility factor ``k`` of a line element in use (1 for a straight pipe).
 
+        A rule (``"B31.3"``, ``"B31J"``) is evaluated for the bend's section,
+        radius and mean pressure (:func:`pipefsi.elements.bend.flexibility_factor`).
+
         Parameters
         ----------
         element : str
-            Element name.
+
+        Returns
+        -------
+        float
         """
         el = self.element(element)
         if not isinstance(el, Bend):
@@ -440,18 +452,21 @@ class Model:
     def frame(self, element: str, s: float | np.ndarray = 0.0) -> np.ndarray:
         """Local frame of a line element at arc length ``s`` [m].
 
-        Returns ``(3, 3)`` (or ``s.shape + (3, 3)``): columns ``ex, ey, ez`` in
-        the global frame, ``ez`` the tangent.  A straight element's frame is
-        :func:`pipefsi.state.frame_rotation` of its axis; a bend's is ``ez``
-        the tangent, ``ex`` towards the centre, ``ey`` normal to its plane,
-        turning about ``ey``: ``frame(0) @ ry_rotation(s / R)``.
+        A straight element's frame is :func:`pipefsi.state.frame_rotation` of
+        its axis; a bend's is ``ez`` the tangent, ``ex`` towards the centre,
+        ``ey`` normal to its plane, turning about ``ey``:
+        ``frame(0) @ ry_rotation(s / R)``.
 
         Parameters
         ----------
         element : str
-            Element name.
-        s : float or ndarray, optional
-            Arc length from the element's start [m].
+        s : float or array
+            Distance along the element from its start node [m].
+
+        Returns
+        -------
+        (3, 3) or s.shape + (3, 3) ndarray
+            Columns ``ex, ey, ez`` in the global frame, ``ez`` the tangent.
         """
         from .elements.bend import ry_rotation
         from .state import frame_rotation
@@ -470,14 +485,17 @@ class Model:
         return R0 @ ry_rotation(s / self.radius(element))
 
     def point(self, element: str, s: float | np.ndarray) -> np.ndarray:
-        """Global position [m] at arc length ``s`` along an element, shape ``s.shape + (3,)``.
+        """Global position [m] at arc length ``s`` along an element.
 
         Parameters
         ----------
         element : str
-            Element name.
-        s : float or ndarray
-            Arc length from the element's start [m].
+        s : float or array
+            Distance along the element from its start node [m].
+
+        Returns
+        -------
+        s.shape + (3,) ndarray
         """
         el = self.element(element)
         s = np.asarray(s, dtype=float)
