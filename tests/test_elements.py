@@ -207,7 +207,7 @@ def test_orthotropic_hose_moduli(wall):
     rtol 1e-9: exact models, rounding only.
     """
     fl = pf.Fluid(870.0, 1.4e9)
-    Ri, e, L = 9.5e-3, 5e-3, 1.7
+    Ri, e, L = 9.5e-3, 1.5e-3, 1.7       # e < D_o / 6: inside the thin-wall range
     Ro = Ri + e
     Ez, Eth, G, rho_t = 4e8, 1.5e9, 6e7, 1200.0
     f = np.array([3.0, 41.0, 97.0, 233.0])
