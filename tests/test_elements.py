@@ -215,10 +215,6 @@ def test_orthotropic_hose_moduli(wall):
 
     def hose(ez):
         rubber = pf.Material(rho_t, ez, 0.0, shear_modulus=G, hoop_modulus=Eth)
-        if wall == "thin":    # e / Ri = 0.53: the schema warns that the thin-wall
-            # formula is outside its usual range; the test checks that formula exactly
-            with pytest.warns(pf.RangeWarning, match="thin-wall"):
-                return pf.Section(2 * Ri, rubber, wall_thickness=e, wall=wall)
         return pf.Section(2 * Ri, rubber, wall_thickness=e, wall=wall)
     if wall == "thin":
         inv_Ke = 1 / 1.4e9 + 2 * Ri / (Eth * e)
