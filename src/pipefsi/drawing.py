@@ -128,20 +128,21 @@ def at_phase(values: np.ndarray, phase: float) -> np.ndarray:
 
 
 def _element_geometry(model, shapes):
-    """Per station: unit axis, outer radius [m] and flow area [m^2] of its element
-    (zero for point elements such as orifices)."""
+    """Per station: unit tangent of its element's axis, outer radius [m] and flow
+    area [m^2] (zero for point elements such as orifices)."""
     names = shapes.element.values
     n = names.size
     axis = np.zeros((n, 3))
     radius = np.zeros(n)
     area = np.zeros(n)
+    dist = np.asarray(shapes.distance.values, dtype=float)
     for name in dict.fromkeys(names):
         el = model.element(name)
         sec = getattr(el, "section", None)
         if sec is None:
             continue
         m = names == name
-        axis[m] = model.axis(name)
+        axis[m] = model.frame(name, dist[m])[..., :, 2]    # the tangent (a bend's turns)
         radius[m] = sec.outer_radius
         area[m] = sec.fluid_area
     return axis, radius, area

@@ -91,17 +91,20 @@ def layout_figure(model):
     """The model in 3-D: elements, node names, supports and components as symbols."""
     go = _go()
     fig = go.Figure()
-    for kind, color, width in (("pipe", "#7f7f7f", 5), ("hose", "#8c564b", 9)):
+    for kind, color, width in (("pipe", "#7f7f7f", 5), ("hose", "#8c564b", 9),
+                               ("bend", "#5a5a5a", 5)):
         xs, ys, zs, text = [], [], [], []
         for el in model.elements:
             if getattr(el, "element_type", "") != kind:
                 continue
-            p0, p1 = model.position(el.start), model.position(el.end)
+            L = model.length(el.name)
+            # points along the axis: the chord of a straight element, the arc of a bend
+            pts = model.point(el.name, np.linspace(0.0, L, 33 if kind == "bend" else 2))
             sec = el.section
             label = (f"{kind} {el.name}: {el.start} -> {el.end}, {model.length(el.name):.4g} m, "
                      f"section {sec.name} (inner {1e3 * 2 * sec.inner_radius:.4g} mm, outer "
                      f"{1e3 * 2 * sec.outer_radius:.4g} mm, {sec.material.name})")
-            for p in (p0, p1):
+            for p in pts:
                 xs.append(p[0]), ys.append(p[1]), zs.append(p[2]), text.append(label)
             xs.append(None), ys.append(None), zs.append(None), text.append(None)
         if xs:
