@@ -141,7 +141,10 @@ def networks(draw, *, max_lines: int = 4, loops: bool = True, hoses: bool = True
     if damping == "any":
         net.viscosity = draw(st.sampled_from([0.0, 0.0, 0.05]))
         net.hose_loss = draw(st.sampled_from([0.0, 0.1]))
-    net.hose_hoop = draw(st.floats(2e8, 2e9))
+    # an orthotropic wall's compliance is positive definite only for
+    # nu^2 < E_z / E_theta (0.45^2 < 4e8 / E_theta: E_theta < 1.975e9), which
+    # the parameter schema enforces
+    net.hose_hoop = draw(st.floats(2e8, 1.9e9))
     net.nodes["N0"] = {"position": np.zeros(3), "fixed": set(DOFS)}
     n_lines = draw(st.integers(2, max_lines))
     k = 0
