@@ -41,7 +41,7 @@ demo: $(STAMP)
 	    -o $(DEMO)/frf.nc --plot $(DEMO)/frf.png > /dev/null
 	cd examples && ../$(PY) system1.py ../$(DEMO)
 	$(VENV)/bin/pipefsi report examples/system1.toml --fmax 300 --excite C2:fx \
-	    --respond ACC:p --respond H1:ux --fmin 1 --points 1500 --force -o $(DEMO)/report.html
+	    --respond ACC:p --respond H1:ux --fmin 1 --points 1500 --overwrite -o $(DEMO)/report.html
 	@echo "pipefsi demo: results and plots are in $(CURDIR)/$(DEMO)/"
 	@echo "pipefsi demo: the HTML report (open it in a browser): $(CURDIR)/$(DEMO)/report.html"
 
