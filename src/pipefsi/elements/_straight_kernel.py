@@ -81,6 +81,17 @@ def _roots(sigma, pi):
 
 
 @_jit
+def _mm4(A, B, out):
+    """``out = A @ B`` for 4x4 matrices (in place, no allocation)."""
+    for i in range(4):
+        for j in range(4):
+            acc = 0j
+            for k in range(4):
+                acc += A[i, k] * B[k, j]
+            out[i, j] = acc
+
+
+@_jit
 def _field4(A, s1, s2, h, T, A2, A3):
     """``T = a0 I + a1 A + a2 A^2 + a3 A^3`` (4x4), the closed form of ``expm(A h)``;
     ``A2, A3`` are work arrays."""
@@ -89,18 +100,8 @@ def _field4(A, s1, s2, h, T, A2, A3):
     r1 = np.sqrt(s1) * h
     a0 = np.cosh(r1) - s1 * d0
     a1 = h * _sinhc(r1) - s1 * d1
-    for i in range(4):
-        for j in range(4):
-            acc = 0j
-            for k in range(4):
-                acc += A[i, k] * A[k, j]
-            A2[i, j] = acc
-    for i in range(4):
-        for j in range(4):
-            acc = 0j
-            for k in range(4):
-                acc += A2[i, k] * A[k, j]
-            A3[i, j] = acc
+    _mm4(A, A, A2)
+    _mm4(A2, A, A3)
     for i in range(4):
         for j in range(4):
             T[i, j] = a1 * A[i, j] + d0 * A2[i, j] + d1 * A3[i, j]
