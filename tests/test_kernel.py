@@ -428,3 +428,62 @@ def test_fresh_and_cached_kernels_give_identical_bits(tmp_path):
         subprocess.run([sys.executable, str(script), str(tmp_path / f"x{i}.npy")], env=env,
                        check=True, timeout=600)
     assert np.array_equal(np.load(tmp_path / "x1.npy"), np.load(tmp_path / "x2.npy"))
+
+
+def _plan_arrays(plan):
+    import dataclasses
+    out = {}
+    for fld in dataclasses.fields(plan):
+        v = getattr(plan, fld.name)
+        if fld.name == "ldl" and v is not None:
+            out.update({f"ldl.{k}": a for k, a in _plan_arrays(v).items()})
+        elif fld.name != "ldl":
+            out[fld.name] = v
+    return out
+
+
+@pytest.mark.parametrize("name", ["chain", "loops"])
+def test_cached_plan_equals_a_fresh_one(name, monkeypatch):
+    """A variant with the same pattern (other lengths and stiffnesses: other
+    weights) takes the symbolic plan from the cache; every array of its plan
+    equals the one built without the cache, and so does the solution
+    (bit for bit: the same kernel on the same arrays).  Lengths doubled
+    exactly (a power of two), so that equal segments stay equal."""
+    import dataclasses
+
+    import pipefsi.solve.kernel as kernel
+    base = CASES[name]()
+    variant = pf.Model(base.fluid, [dataclasses.replace(
+        nd, position=tuple(2.0 * np.asarray(nd.position))) for nd in base.nodes],
+        base.elements, name="variant")
+    w = 2 * np.pi * np.linspace(3.0, 700.0, 11) * (1 + 0.01j)
+    plans = {}
+    for cached in (True, False):
+        if not cached:
+            monkeypatch.setattr(kernel, "_PLANS", kernel.OrderedDict())
+            monkeypatch.setattr(kernel, "PLAN_CACHE_SIZE", 0)
+        NodalSystem(base, abs(w).max(), stations="ends").elimination_plan   # fills the cache
+        n_cached = len(kernel._PLANS)
+        sysm = NodalSystem(variant, abs(w).max(), stations="ends")
+        sysm.elimination_plan
+        assert len(kernel._PLANS) == n_cached                  # a hit, or nothing cached
+        node = variant.elements[2].start
+        b = sysm.rhs(w, f"{node}:fx")[:, :, None]
+        plans[cached] = (_plan_arrays(sysm.elimination_plan),
+                         solve_chunk(sysm.elimination_plan, sysm.source_values(w), b)[0])
+    (pc, xc), (pn, xn) = plans[True], plans[False]
+    assert pc.keys() == pn.keys()
+    for key in pc:
+        assert np.array_equal(np.asarray(pc[key]), np.asarray(pn[key])), key
+    assert np.array_equal(xc, xn)
+    # and the weights did change with the geometry (the test would be empty otherwise)
+    p0 = NodalSystem(base, abs(w).max(), stations="ends").elimination_plan
+    assert not np.array_equal(p0.ldl.weights, pc["ldl.weights"])
+
+
+def test_plan_cache_tells_patterns_apart():
+    """Two models with different patterns never share a plan."""
+    a = NodalSystem(CASES["tree"](), 2e3, stations="ends").elimination_plan
+    b = NodalSystem(CASES["loops"](), 2e3, stations="ends").elimination_plan
+    assert a.size != b.size or a.flat_size != b.flat_size or \
+        not np.array_equal(a.ldl.Li, b.ldl.Li)

@@ -176,6 +176,12 @@ def _tr(a):
 
 
 @_jit
+def _flip(a):
+    """``S a S`` for ``S = diag(1, -1)``."""
+    return (a[0], -a[1], -a[2], a[3])
+
+
+@_jit
 def _neg2(a):
     ar00, ar01, ar10, ar11 = a[0].real, a[1].real, a[2].real, a[3].real
     det = ar00 * ar11 - ar01 * ar10
@@ -263,24 +269,26 @@ def straight_stiffness(omega, rho_v, props, lengths, ms, count, logdet, K, ld, J
         for i in range(lengths.shape[0]):
             m = ms[i]
             h = lengths[i] / 2.0 ** m
-            tot = 0j
-            neg = 0
-            for blk in range(2):
-                sgn = 1.0 if blk == 0 else -1.0
-                A[:, :] = 0
-                A[0, 1] = sgn
-                A[0, 2] = 1.0 / kGA
-                A[1, 3] = 1.0 / EI
-                A[2, 0] = -w2 * mm
-                A[3, 2] = -sgn
-                A[3, 1] = -w2 * rr
-                sigma = -w2 * (rr / EI + mm / kGA)
-                pi = -(w2 * mm / EI) * (1.0 - w2 * rr / kGA)
-                s1, s2 = _roots(sigma, pi)
-                K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, logdet, T, A2, A3)
-                _put2(K, f, i, 16 * blk, K11, K12, K21, K22)
-                tot += lb
-                neg += nb_
+            # bending in the two planes: the second plane's system matrix is
+            # S A S, S = diag(1, -1, 1, -1) (the signs of the rotation and
+            # the moment), so its end blocks are those of the first with the
+            # off-diagonal signs flipped (exactly: a negation commutes with
+            # rounding), and its log D and clamped count are the same
+            A[:, :] = 0
+            A[0, 1] = 1.0
+            A[0, 2] = 1.0 / kGA
+            A[1, 3] = 1.0 / EI
+            A[2, 0] = -w2 * mm
+            A[3, 2] = -1.0
+            A[3, 1] = -w2 * rr
+            sigma = -w2 * (rr / EI + mm / kGA)
+            pi = -(w2 * mm / EI) * (1.0 - w2 * rr / kGA)
+            s1, s2 = _roots(sigma, pi)
+            K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, logdet, T, A2, A3)
+            _put2(K, f, i, 0, K11, K12, K21, K22)
+            _put2(K, f, i, 16, _flip(K11), _flip(K12), _flip(K21), _flip(K22))
+            tot = 2.0 * lb
+            neg = 2 * nb_
             # axial (uz, zeta | Fz, -P): the sign of P flips row/column 3
             M00, M01, M10, M11 = m_ax, rho_f, -rho_f, -rho_v[f] / Af
             A[:, :] = 0

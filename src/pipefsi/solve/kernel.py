@@ -37,7 +37,9 @@ tiny.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -170,9 +172,35 @@ def _zero_diagonals_last(block_unknowns, pairs: dict, tgt: np.ndarray):
     return new_blocks, remap
 
 
+#: symbolic plans by pattern (:func:`elimination_plan`), most recent last
+_PLANS: "OrderedDict[tuple, tuple]" = OrderedDict()
+_PLANS_LOCK = threading.Lock()
+#: patterns kept: a design study cycles through a few (one per topology)
+PLAN_CACHE_SIZE = 8
+
+
+def _pattern_key(block_unknowns, pairs: dict, order, tgt, src, symmetric: bool,
+                 real_weights: bool) -> tuple:
+    """Everything :func:`elimination_plan` depends on except the weights' values
+    (exact bytes, so that equal keys are equal patterns)."""
+    as_bytes = lambda v: np.ascontiguousarray(v, dtype=np.int64).tobytes()  # noqa: E731
+    sizes = [len(u) for u in block_unknowns]
+    pk = np.array([(i, j, o) for (i, j), o in pairs.items()], dtype=np.int64)
+    return (bool(symmetric), bool(real_weights), as_bytes(sizes),
+            as_bytes(np.concatenate([np.asarray(u) for u in block_unknowns]) if sizes else []),
+            pk.tobytes(), as_bytes(order), as_bytes(tgt), as_bytes(src))
+
+
 def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
                      symmetric: bool = False) -> EliminationPlan:
     """Symbolic block elimination: offsets of the fill-in and the steps.
+
+    The symbolic work depends on the pattern only (the blocks, the order and
+    the assembly map's targets and sources), not on the weights, which hold
+    the geometry and the scales of a model.  The last
+    :data:`PLAN_CACHE_SIZE` patterns are kept, so that the variants of a
+    design study (same topology, other lengths, sections or stiffnesses)
+    and repeated solves of one model only gather their weights into it.
 
     Parameters
     ----------
@@ -191,6 +219,32 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
         zero diagonal are then ordered last).
     """
     tgt, src, w = scatter
+    w = np.asarray(w)
+    real_w = bool(np.all(np.imag(w) == 0))
+    key = _pattern_key(block_unknowns, pairs, order, tgt, src, symmetric, real_w)
+    with _PLANS_LOCK:
+        hit = _PLANS.get(key)
+        if hit is not None:
+            _PLANS.move_to_end(key)
+    if hit is None:
+        hit = _symbolic_plan(block_unknowns, pairs, order, tgt, src, symmetric,
+                             ldl=symmetric and real_w)
+        with _PLANS_LOCK:
+            _PLANS[key] = hit
+            while len(_PLANS) > PLAN_CACHE_SIZE:
+                _PLANS.popitem(last=False)
+    template, widx = hit
+    plan = replace(template, scatter_w=np.asarray(w, dtype=complex))
+    if template.ldl is not None:
+        plan = replace(plan, ldl=replace(template.ldl, weights=np.ascontiguousarray(
+            np.real(w)[widx], dtype=float)))
+    return plan
+
+
+def _symbolic_plan(block_unknowns, pairs: dict, order, tgt, src, symmetric: bool, ldl: bool):
+    """The plan of :func:`elimination_plan` with placeholder weights (with a
+    :class:`SparseLDLPlan` if ``ldl``), and the positions in the map's
+    weights of the LDL^T plan's weights (None without)."""
     if symmetric:
         block_unknowns, remap = _zero_diagonals_last(block_unknowns, pairs, tgt)
         tgt = remap[np.asarray(tgt, dtype=np.int64)]
@@ -221,6 +275,8 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
         upd_ptr.append(len(upd_off))
         done[p] = True
     as_int = lambda v: np.asarray(v, dtype=np.int64)        # noqa: E731
+    ldl, widx = _sparse_ldl_plan(bs, off, order, block_unknowns, as_int(tgt), as_int(src)) \
+        if ldl else (None, None)
     return EliminationPlan(
         size=int(bs.sum()), flat_size=flat, bsize=bs,
         perm=np.concatenate([np.asarray(u, dtype=np.int64) for u in block_unknowns]),
@@ -230,14 +286,12 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
         upd_ptr=as_int(upd_ptr), upd_off=as_int(upd_off),
         pair_i=as_int([k[0] for k in pairs]), pair_j=as_int([k[1] for k in pairs]),
         pair_off=as_int(list(pairs.values())), scatter_tgt=as_int(tgt),
-        scatter_src=as_int(src), scatter_w=np.asarray(w, dtype=complex),
-        ldl=_sparse_ldl_plan(bs, off, order, block_unknowns, as_int(tgt), as_int(src), w)
-        if symmetric and np.all(np.imag(w) == 0) else None)
+        scatter_src=as_int(src), scatter_w=np.zeros(0, dtype=complex), ldl=ldl), widx
 
 
-def _sparse_ldl_plan(bs, off: dict, order, block_unknowns, tgt: np.ndarray, src: np.ndarray,
-                     w: np.ndarray) -> SparseLDLPlan:
-    """The scalar pattern of ``K`` in elimination order and its symbolic factor."""
+def _sparse_ldl_plan(bs, off: dict, order, block_unknowns, tgt: np.ndarray, src: np.ndarray):
+    """The scalar pattern of ``K`` in elimination order and its symbolic
+    factor (placeholder weights), and the positions of its terms in the map."""
     ustart = np.concatenate([[0], np.cumsum(bs)[:-1]]).astype(np.int64)
     q = np.concatenate([ustart[p] + np.arange(bs[p]) for p in order]) if len(order) else \
         np.zeros(0, dtype=np.int64)
@@ -263,11 +317,11 @@ def _sparse_ldl_plan(bs, off: dict, order, block_unknowns, tgt: np.ndarray, src:
     pos = np.searchsorted(key[up], R[keep] * size + C[keep])
     by_row = np.argsort(pos, kind="stable")
     pos = pos[by_row]
+    widx = np.flatnonzero(keep)[by_row]
     return SparseLDLPlan(perm=perm_blocks[q], Ap=Ap, Ai=Uc.astype(np.int64), Lp=Lp, Li=Li,
-                         Rp=Rp, Rj=Rj, Rk=Rk,
-                         src=np.ascontiguousarray(src[keep][by_row]),
-                         weights=np.ascontiguousarray(np.real(w)[keep][by_row], dtype=float),
-                         qptr=np.searchsorted(pos, np.arange(Uc.size + 1)).astype(np.int64))
+                         Rp=Rp, Rj=Rj, Rk=Rk, src=np.ascontiguousarray(src[widx]),
+                         weights=np.zeros(0),
+                         qptr=np.searchsorted(pos, np.arange(Uc.size + 1)).astype(np.int64)), widx
 
 
 def _sorted_unique(a: np.ndarray) -> np.ndarray:
