@@ -192,6 +192,28 @@ def test_symbolic_factor_equals_dense_elimination(name):
         assert np.all(s.Li[s.Rk[s.Rp[b]:s.Rp[b + 1]]] == b)
 
 
+@pytest.mark.parametrize("name", ["chain", "ladder", "loops"])
+def test_panels_are_maximal_runs_with_equal_tails(name):
+    """ldl_panels, checked entry by entry in Python: the panels of each row
+    tile its entries, a panel's columns are consecutive and have the same
+    rows from ``b`` down, and a panel cannot be extended (else the factor
+    would be right but slower)."""
+    sysm, _, _ = _setup(name, nf=1)
+    s = sysm.elimination_plan.ldl
+    tail = lambda t: list(s.Li[s.Rk[t]:s.Lp[s.Rj[t] + 1]])        # noqa: E731
+    n = s.Ap.size - 1
+    assert s.Pp[0] == 0 and s.Pp[-1] == s.Pt.size - 1 and s.Pt[-1] == s.Rj.size
+    for b in range(n):
+        starts = s.Pt[s.Pp[b]:s.Pp[b + 1] + 1]
+        assert starts[0] == s.Rp[b] and starts[-1] == s.Rp[b + 1] or s.Rp[b] == s.Rp[b + 1]
+        for a, e in zip(starts[:-1], starts[1:]):
+            for t in range(a + 1, e):
+                assert s.Rj[t] == s.Rj[t - 1] + 1 and tail(t) == tail(t - 1)
+            if e < s.Rp[b + 1]:                  # the next panel could not join this one
+                assert s.Rj[e] != s.Rj[e - 1] + 1 or tail(e) != tail(e - 1)
+    assert s.Pt.size - 1 < s.Rj.size             # some columns do share a panel
+
+
 def test_refinement_keeps_the_solution(monkeypatch):
     """Forced refinement at every frequency (REFINE_TOL < 0) still equals SuperLU."""
     import pipefsi.solve.kernel as kernel

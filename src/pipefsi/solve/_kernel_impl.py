@@ -327,6 +327,46 @@ def ldl_symbolic(n, Ap, Ai):
     return Lp, Li, rows_ptr, rows_col[:used].copy(), Rk
 
 
+@_jit
+def ldl_panels(Lp, Li, Rp, Rj, Rk):
+    """Panels of the rows of ``L``: runs of consecutive columns ``j, j + 1,
+    ...`` in row ``b`` whose rows from ``b`` down are the same (the columns
+    of a supernode, or its tail), so that the factor updates row ``b`` by a
+    panel with one pass over those rows.
+
+    Returns
+    -------
+    Pp : (n + 1,) int
+        The panels of row ``b`` are ``Pp[b]:Pp[b+1]``.
+    Pt : (n_panels + 1,) int
+        Panel ``P`` is the entries ``Pt[P]:Pt[P+1]`` of ``Rj, Rk`` (the
+        panels of each row are consecutive: ``Pt[Pp[b]] == Rp[b]``).
+    """
+    n = Rp.size - 1
+    Pp = np.zeros(n + 1, dtype=np.int64)
+    Pt = np.empty(Rj.size + 1, dtype=np.int64)
+    m = 0
+    for b in range(n):
+        for t in range(Rp[b], Rp[b + 1]):
+            new = t == Rp[b]
+            if not new:
+                j0 = Rj[t - 1]
+                j1 = Rj[t]
+                tail = Lp[j0 + 1] - Rk[t - 1]
+                new = j1 != j0 + 1 or Lp[j1 + 1] - Rk[t] != tail
+                if not new:
+                    for kk in range(tail):
+                        if Li[Rk[t - 1] + kk] != Li[Rk[t] + kk]:
+                            new = True
+                            break
+            if new:
+                Pt[m] = t
+                m += 1
+        Pp[b + 1] = m
+    Pt[m] = Rj.size
+    return Pp, Pt[:m + 1].copy()
+
+
 #: frequencies factorised side by side by the LDL^T path, as one SIMD value
 #: of each real and imaginary part (:mod:`pipefsi.solve._simd`): every index
 #: of the pattern is read once for all of them
@@ -334,8 +374,8 @@ LANES = WIDTH
 
 
 @_jit
-def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, xc, Xc, k,
-                pivot_tol, rowmax2, rowsum, ld, tiny, want_ld):
+def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, Pt, xc, Xc, k,
+                pivot_tol, rowsum, ld, tiny, want_ld):
     """Assembly, numeric ``K = L D L^T`` and forward substitution of every lane,
     row by row in one pass.
 
@@ -349,17 +389,18 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, x
        is assembled, entry ``q`` from its terms ``qptr[q]:qptr[q+1]`` of the
        map (source values ``Vc``), summed in registers;
     2. it is scattered into the work vector ``x`` (it is column ``b`` below
-       the diagonal), and its entries are added to the row statistics of
-       ``b`` and of the rows ``j > b`` (symmetry): the largest squared
-       modulus and the sum of ``|re| + |im|``;
+       the diagonal), and its entries' ``|re| + |im|`` are added to the row
+       sums of ``b`` (in a register) and of the rows ``j > b`` (symmetry);
     3. left-looking updates of ``x`` by the columns ``j`` with
-       ``L[b, j] != 0``, and the forward substitution of row ``b`` of the
-       right-hand sides ``X`` (unit ``L``);
+       ``L[b, j] != 0``, panel by panel (``Pp, Pt``: consecutive columns
+       with the same rows from ``b`` down, from :func:`ldl_panels`), and
+       the forward substitution of row ``b`` of the right-hand sides ``X``
+       (unit ``L``);
     4. the pivot ``d_b = x[b]``: ``Dd[b] = d``, ``D[b] = 1 / d`` (``inf`` for
-       an exact zero), ``tiny[l]`` where ``|d|^2 <= pivot_tol^2`` times the
-       row's largest squared entry (a nearly singular leading block: the
-       caller solves that frequency with pivoting), ``log d`` into ``ld`` if
-       ``want_ld``;
+       an exact zero), ``tiny[l]`` where ``|d| <= pivot_tol`` times the
+       row sum of ``|re| + |im|`` of ``K`` (at least its largest modulus:
+       a nearly singular leading block; the caller solves that frequency
+       with pivoting), ``log d`` into ``ld`` if ``want_ld``;
     5. ``L[:, b] = x / d_b`` below the diagonal, clearing ``x``.
 
     One function on purpose: numba's call of a compiled function with array
@@ -374,13 +415,13 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, x
     n = Dc.shape[0] // 2
     tol2 = pivot_tol * pivot_tol
     tiny[:] = False
-    rowmax2[:, :] = 0.0
     rowsum[:, :] = 0.0
     knorm = vzero()
     z = vzero()
     for b in range(n):
         # 1-2. row b: each entry summed in registers from its terms, stored,
         # scattered into the work vector and added to the row statistics
+        rs = vload(rowsum, b)                         # row b's entries left of b
         for q in range(Ap[b], Ap[b + 1]):
             vr = z
             vi = z
@@ -392,41 +433,85 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, x
                 vi = vi + wt * si
             cstore(Kc, q, vr, vi)
             j = Ai[q]
-            a2 = vr * vr + vi * vi
             m = vabs(vr) + vabs(vi)
-            vstore(rowmax2, b, vmax(vload(rowmax2, b), a2))
-            vstore(rowsum, b, vload(rowsum, b) + m)
+            rs = rs + m
             if j != b:
-                vstore(rowmax2, j, vmax(vload(rowmax2, j), a2))
                 vstore(rowsum, j, vload(rowsum, j) + m)
             cstore(xc, j, vr, vi)
-        knorm = vmax(knorm, vload(rowsum, b))
-        # 3. updates by the columns j with L[b, j] != 0; forward substitution
-        # (one right-hand side: y_b summed in registers, not through memory)
+        knorm = vmax(knorm, rs)
+        # 3. updates by the columns j with L[b, j] != 0, a panel of columns
+        # with the same rows below b at a time (their L[b, j] d_j held in
+        # registers, four, two or one at a time), in ascending j for every
+        # row as the column-by-column loop; forward substitution (one
+        # right-hand side: y_b summed in registers, not through memory)
         yb_r, yb_i = cload(Xc, b) if k == 1 else (z, z)
-        for t in range(Rp[b], Rp[b + 1]):
-            j = Rj[t]
-            k0 = Rk[t]
-            lr, lm = cload(Lc, k0)
-            dr, di = cload(Ddc, j)
-            tr = lr * dr - lm * di                   # L[b, j] d_j
-            ti = lr * di + lm * dr
-            for kk in range(k0, Lp[j + 1]):
-                r = Li[kk]
-                ar, am = cload(Lc, kk)
-                cr, ci = cload(xc, r)
-                cstore(xc, r, cr - (ar * tr - am * ti), ci - (ar * ti + am * tr))
-            if k == 1:                               # y_b -= L[b, j] y_j
-                yr, yi = cload(Xc, j)
-                yb_r = yb_r - (lr * yr - lm * yi)
-                yb_i = yb_i - (lr * yi + lm * yr)
-            else:
-                for c in range(k):
-                    bc = b * k + c
-                    jc = j * k + c
-                    yr, yi = cload(Xc, jc)
-                    cr, ci = cload(Xc, bc)
-                    cstore(Xc, bc, cr - (lr * yr - lm * yi), ci - (lr * yi + lm * yr))
+        for P in range(Pp[b], Pp[b + 1]):
+            t1 = Pt[P]
+            k1 = Rk[t1]
+            ln = Lp[Rj[t1] + 1] - k1                 # rows b, ... of the panel's columns
+            t = t1
+            while t < Pt[P + 1]:
+                g = min(4, Pt[P + 1] - t)
+                if g == 3:
+                    g = 2
+                # L[b, j] d_j of the g columns, and y_b -= L[b, j] y_j
+                o0 = Rk[t]
+                o1 = Rk[t + 1] if g > 1 else o0
+                o2 = Rk[t + 2] if g > 2 else o0
+                o3 = Rk[t + 3] if g > 3 else o0
+                t0r, t0i, t1r, t1i, t2r, t2i, t3r, t3i = z, z, z, z, z, z, z, z
+                for m in range(g):
+                    j = Rj[t + m]
+                    lr, lm = cload(Lc, Rk[t + m])
+                    dr, di = cload(Ddc, j)
+                    tr = lr * dr - lm * di               # L[b, j] d_j
+                    ti = lr * di + lm * dr
+                    if m == 0:
+                        t0r, t0i = tr, ti
+                    elif m == 1:
+                        t1r, t1i = tr, ti
+                    elif m == 2:
+                        t2r, t2i = tr, ti
+                    else:
+                        t3r, t3i = tr, ti
+                    if k == 1:                       # y_b -= L[b, j] y_j
+                        yr, yi = cload(Xc, j)
+                        yb_r = yb_r - (lr * yr - lm * yi)
+                        yb_i = yb_i - (lr * yi + lm * yr)
+                    else:
+                        for c in range(k):
+                            bc = b * k + c
+                            jc = j * k + c
+                            yr, yi = cload(Xc, jc)
+                            cr, ci = cload(Xc, bc)
+                            cstore(Xc, bc, cr - (lr * yr - lm * yi), ci - (lr * yi + lm * yr))
+                if g == 4:
+                    for kk in range(ln):
+                        r = Li[k1 + kk]
+                        cr, ci = cload(xc, r)
+                        ar, am = cload(Lc, o0 + kk)
+                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        ar, am = cload(Lc, o1 + kk)
+                        cr, ci = cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r)
+                        ar, am = cload(Lc, o2 + kk)
+                        cr, ci = cr - (ar * t2r - am * t2i), ci - (ar * t2i + am * t2r)
+                        ar, am = cload(Lc, o3 + kk)
+                        cstore(xc, r, cr - (ar * t3r - am * t3i), ci - (ar * t3i + am * t3r))
+                elif g == 2:
+                    for kk in range(ln):
+                        r = Li[k1 + kk]
+                        cr, ci = cload(xc, r)
+                        ar, am = cload(Lc, o0 + kk)
+                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        ar, am = cload(Lc, o1 + kk)
+                        cstore(xc, r, cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r))
+                else:
+                    for kk in range(ln):
+                        r = Li[k1 + kk]
+                        cr, ci = cload(xc, r)
+                        ar, am = cload(Lc, o0 + kk)
+                        cstore(xc, r, cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r))
+                t += g
         if k == 1:
             cstore(Xc, b, yb_r, yb_i)
         # 4. the pivot
@@ -438,7 +523,7 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, x
         er = dr * inv
         ei = -(di * inv)
         cstore(Dc, b, er, ei)
-        small = tol2 * vload(rowmax2, b) - a2         # >= 0: a tiny pivot
+        small = tol2 * (rs * rs) - a2                 # >= 0: a tiny pivot
         # >= 0 in a lane with a tiny pivot or 1 / |d|^2 out of range
         rare = vmax(small, vmax(a2 - 1e290, 1e-290 - a2))
         if vhmax(rare) >= 0.0 or want_ld:
@@ -575,7 +660,7 @@ def _ldl_lanes_out(Xc, perm, f0, x):
 
 @_jit
 def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_tol, Ap, Ai,
-                  qptr, Lp, Li, Rp, Rj, Rk, src, w):
+                  qptr, Lp, Li, Rj, Rk, Pp, Pt, src, w):
     """Assemble, factorise (sparse LDL^T), solve and check at every frequency,
     :data:`LANES` frequencies at a time.
 
@@ -601,7 +686,6 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
     Bc = lanes(nk)
     Xc = lanes(nk)
     Rc = lanes(nk)
-    rowmax2 = np.zeros((n, LANES))
     rowsum = np.zeros((n, LANES))
     ld = np.zeros(LANES, dtype=np.complex128)
     tiny = np.zeros(LANES, dtype=np.bool_)
@@ -611,8 +695,8 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
         _ldl_lanes_in(values, b, perm, f0, Vc, Bc)
         ld[:] = 0
         Xc[:, :] = Bc
-        knorm = _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rp, Rj, Rk, xc,
-                            Xc, k, pivot_tol, rowmax2, rowsum, ld, tiny, want_ld)
+        knorm = _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, Pt,
+                            xc, Xc, k, pivot_tol, rowsum, ld, tiny, want_ld)
         if nk > 0:
             _ldl_back(Lp, Li, Lc, Dc, Xc, k)
             _csr_residual(Kc, Ap, Ai, Xc, Bc, Rc, k, knorm, out)

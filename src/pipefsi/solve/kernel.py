@@ -118,6 +118,9 @@ class SparseLDLPlan:
     Rp, Rj, Rk : int arrays
         Row structure of the factor: for row ``b`` the columns ``j`` with
         ``L[b, j] != 0`` and the position of that entry in ``Li``.
+    Pp, Pt : int arrays
+        Its panels (:func:`~pipefsi.solve._kernel_impl.ldl_panels`): runs of
+        columns with the same rows from ``b`` down, applied together.
     src : (n_terms,) int
         The assembly map's terms on and above the diagonal, grouped by their
         CSR entry: positions in the source values.
@@ -135,6 +138,8 @@ class SparseLDLPlan:
     Rp: np.ndarray
     Rj: np.ndarray
     Rk: np.ndarray
+    Pp: np.ndarray
+    Pt: np.ndarray
     src: np.ndarray
     weights: np.ndarray
     qptr: np.ndarray
@@ -318,8 +323,10 @@ def _sparse_ldl_plan(bs, off: dict, order, block_unknowns, tgt: np.ndarray, src:
     by_row = np.argsort(pos, kind="stable")
     pos = pos[by_row]
     widx = np.flatnonzero(keep)[by_row]
+    from ._kernel_impl import ldl_panels
+    Pp, Pt = ldl_panels(Lp, Li, Rp, Rj, Rk)
     return SparseLDLPlan(perm=perm_blocks[q], Ap=Ap, Ai=Uc.astype(np.int64), Lp=Lp, Li=Li,
-                         Rp=Rp, Rj=Rj, Rk=Rk, src=np.ascontiguousarray(src[widx]),
+                         Rp=Rp, Rj=Rj, Rk=Rk, Pp=Pp, Pt=Pt, src=np.ascontiguousarray(src[widx]),
                          weights=np.zeros(0),
                          qptr=np.searchsorted(pos, np.arange(Uc.size + 1)).astype(np.int64)), widx
 
@@ -385,9 +392,10 @@ def _fewer_flops_order(R, C, q, size: int):
 
 #: relative residual above which the LDL^T path refines a solution once
 REFINE_TOL = 1e-14
-#: a pivot at most this times the largest entry of its row of ``K`` marks the
-#: frequency as nearly singular for the LDL^T path (residual ``inf``: the
-#: caller solves it with pivoting); about 500 rounding errors
+#: a pivot at most this times the sum of ``|re| + |im|`` over its row of ``K``
+#: (at least the row's largest modulus) marks the frequency as nearly
+#: singular for the LDL^T path (residual ``inf``: the caller solves it with
+#: pivoting); about 500 rounding errors
 PIVOT_TOL = 1e-13
 
 
@@ -435,8 +443,8 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         s = plan.ldl
         x = np.empty((n, size, k), dtype=complex)
         solve_all_ldl(values, np.ascontiguousarray(b, dtype=complex), x, s.perm, res, ld,
-                      bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li, s.Rp,
-                      s.Rj, s.Rk, s.src, s.weights)
+                      bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li,
+                      s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights)
     else:
         perm = plan.perm
         y = np.ascontiguousarray(b[:, perm, :], dtype=complex).reshape(n, size * k)

@@ -281,6 +281,7 @@ class NodalSystem:
         import dataclasses
         new = copy.copy(self)
         new.model = model
+        new._keys = {}                                    # the keys of the new model's elements
         old_els, new_els = self.model.elements, model.elements
         if [e.name for e in old_els] != [e.name for e in new_els]:
             raise ValueError("with_values: the models have different elements")
@@ -313,6 +314,7 @@ class NodalSystem:
         self.meshes: dict[str, ElementMesh] = {}
         self._kernels: dict[tuple, LineKernel] = {}
         self._kmax: dict[tuple, float] = {}
+        self._frame0: dict[str, np.ndarray] = {}
         st = 0
         for el in self.model.elements:
             if isinstance(el, Pipe):
@@ -321,7 +323,9 @@ class NodalSystem:
                 L = self.model.length(el.name)
                 n = max(1, int(math.ceil(self._kmax[key] * L / MAX_PIECE_KL))) \
                     if stations == "pieces" else 1
-                Q = state_rotation(self.model.frame(el.name, 0.0))
+                frame0 = self.model.frame(el.name, 0.0)
+                self._frame0[el.name] = frame0
+                Q = state_rotation(frame0)
                 self.meshes[el.name] = ElementMesh(el.name, "line", st, n, L, Q, kern.props,
                                                    kern, kern.curvature)
                 st += n + 1
@@ -338,9 +342,14 @@ class NodalSystem:
 
     def _line_key(self, el) -> tuple:
         """Key of a line element's field equations: section, curvature, flexibility,
-        mean velocity and static effective tension."""
-        return (id(el.section), self.model.curvature(el.name), self.model.flexibility(el.name),
-                self.model.mean_velocity(el.name), self.model.effective_tension(el.name))
+        mean velocity and static effective tension (found once per element)."""
+        keys = self.__dict__.setdefault("_keys", {})
+        key = keys.get(el.name)
+        if key is None:
+            m = self.model
+            key = keys[el.name] = (id(el.section), m.curvature(el.name), m.flexibility(el.name),
+                                   m.mean_velocity(el.name), m.effective_tension(el.name))
+        return key
 
     def _add_kernel(self, el) -> tuple:
         """The kernel of line element ``el`` (shared by elements of one key); returns the key."""
@@ -490,7 +499,9 @@ class NodalSystem:
             key = self._line_key(el)
             pts = self.points[el.name]
             outlet = model.outlet_end(el.name)
-            frames = model.frame(el.name, np.array([p[0] for p in pts]))
+            # a straight element's frame is the same all along
+            frames = model.frame(el.name, np.array([p[0] for p in pts])) if key[1] != 0.0 \
+                else [self._frame0[el.name]] * len(pts)
             for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
                 # the segment at a free outlet has its own kernel (docs/flow.md#ends)
                 at = outlet if outlet is not None and j == (len(pts) - 2 if outlet == 1 else 0) \
