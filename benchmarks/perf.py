@@ -179,6 +179,19 @@ def warm_up() -> None:
     pf.natural_frequencies(fe_baseline.cases()[2][1], 100.0)
 
 
+def cold_frf_time(model, nfreq: int, excite: str, respond) -> float:
+    """Best time [s] of a forced response with the cache of symbolic plans
+    emptied before each call (a model whose pattern the process has not
+    solved before; numba's compiled kernels stay loaded)."""
+    from pipefsi.solve import kernel
+    f = np.linspace(F_MIN, F_MAX, nfreq)
+
+    def once():
+        kernel.clear_plan_cache()
+        return pf.frequency_response(model, f, excite=excite, respond=respond)
+    return clock(once, min_time=1.0, max_repeat=5)[0]
+
+
 def run_job(job: dict, root: Path) -> dict:
     """One timed job through the public API (the same code for both solvers)."""
     kind = job["kind"]
@@ -591,9 +604,11 @@ class Bench:
             if not n2 or n2 not in nr:
                 continue
             t_pf = nr[n2]["time"] / n2
+            t_cold = None
             if n2 * len(model.elements) <= 10 ** 5:       # again, back to back with the TMM
                 r = run_job(dict(kind="frf", case=case, nfreq=n2, min_time=2.0), ROOT)
                 t_pf = min(t_pf, r["time"] / n2)
+                t_cold = cold_frf_time(model, n2, excite, respond) / n2
             f_t = np.linspace(F_MIN, F_MAX, n_tmm)
             t_tmm, _, _ = clock(lambda: naive.tmm_frf(model, f_t, excite, respond), min_time=1.0,
                                 max_repeat=2)
@@ -607,7 +622,7 @@ class Bench:
             ref_hi = pf.frequency_response(model, f_hi, excite=excite, respond=respond)
             d_hi = rel_diff(naive.tmm_frf(model, f_hi, excite, respond),
                             {k: ref_hi[k].values for k in respond}, respond)[0]
-            row = dict(case=case, elements=len(model.elements), tmm=t_tmm, pipefsi=t_pf,
+            row = dict(case=case, elements=len(model.elements), tmm=t_tmm, pipefsi=t_pf, cold=t_cold,
                        tmm_band=fa, d_tmm=d_tmm, d_tmm_full=d_hi, dense=None, d_dense=None, ref=R)
             if n_dense:
                 f_d = np.linspace(F_MIN, F_MAX, n_dense)
@@ -875,11 +890,15 @@ class Report:
                 marg = (f"; one more frequency point (set-up excluded, the marginal cost of "
                         f"sec. 3): {m * 10 * 1e3:.3g} ms, {row['tmm'] / (m * 10):.0f}×"
                         if m and m > 0 else "")
+                cold = (f"; with the cache of symbolic plans emptied before each call "
+                        f"(a pattern not solved before): {row['cold'] * 1e3:.3g} ms, "
+                        f"{row['tmm'] / row['cold']:.0f}×" if row.get("cold") else "")
                 add("forced response vs the naive TMM per frequency, 10-element chain",
                     "≥ 100×", x, "×", x >= 100,
                     note=f"TMM {row['tmm'] * 1e3:.3g} ms, pipefsi {row['pipefsi'] * 1e3:.3g} ms "
-                         "per frequency, set-up included, 1000 frequencies (same process, back "
-                         "to back)" + marg)
+                         "per frequency, set-up included (the plan cache warm, as in any "
+                         "study: sec. 3), 1000 frequencies (same process, back to back)"
+                         + cold + marg)
         # against the previous march, 1000-element chain
         a, Ra = self.per_elf("chain:1000")
         b, Rb = self.per_elf("chain:1000", new=False)

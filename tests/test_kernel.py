@@ -509,3 +509,16 @@ def test_plan_cache_tells_patterns_apart():
     b = NodalSystem(CASES["loops"](), 2e3, stations="ends").elimination_plan
     assert a.size != b.size or a.flat_size != b.flat_size or \
         not np.array_equal(a.ldl.Li, b.ldl.Li)
+
+
+def test_plan_cache_keeps_to_its_memory_budget(monkeypatch):
+    """A plan over the byte budget is not kept (nor are older ones beyond it)."""
+    import pipefsi.solve.kernel as kernel
+    monkeypatch.setattr(kernel, "_PLANS", kernel.OrderedDict())
+    NodalSystem(CASES["tree"](), 2e3, stations="ends").elimination_plan
+    assert len(kernel._PLANS) == 1
+    size = next(iter(kernel._PLANS.values()))[2]
+    assert size > 100_000                       # the arrays are counted
+    monkeypatch.setattr(kernel, "PLAN_CACHE_BYTES", size - 1)
+    NodalSystem(CASES["loops"](), 2e3, stations="ends").elimination_plan
+    assert len(kernel._PLANS) <= 1 and all(v[2] <= size - 1 for v in kernel._PLANS.values())

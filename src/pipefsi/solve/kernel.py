@@ -43,8 +43,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["EliminationPlan", "SparseLDLPlan", "elimination_plan", "solve_chunk", "multiply",
-           "work_bytes"]
+__all__ = ["EliminationPlan", "SparseLDLPlan", "elimination_plan", "clear_plan_cache",
+           "solve_chunk", "multiply", "work_bytes"]
 
 
 @dataclass(frozen=True)
@@ -182,6 +182,26 @@ _PLANS: "OrderedDict[tuple, tuple]" = OrderedDict()
 _PLANS_LOCK = threading.Lock()
 #: patterns kept: a design study cycles through a few (one per topology)
 PLAN_CACHE_SIZE = 8
+#: and at most this much memory [bytes] (a 10^4-element chain's plan takes ~60 MB)
+PLAN_CACHE_BYTES = 256 * 2 ** 20
+
+
+def clear_plan_cache() -> None:
+    """Forget the symbolic plans kept by :func:`elimination_plan` (the next
+    solve of every pattern builds its plan again)."""
+    with _PLANS_LOCK:
+        _PLANS.clear()
+
+
+def _nbytes(obj) -> int:
+    """Bytes of the arrays of a plan (and of its LDL^T plan)."""
+    import dataclasses
+    if obj is None:
+        return 0
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    return sum(_nbytes(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+               if f.name == "ldl" or isinstance(getattr(obj, f.name), np.ndarray))
 
 
 def _pattern_key(block_unknowns, pairs: dict, order, tgt, src, symmetric: bool,
@@ -203,9 +223,10 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
     The symbolic work depends on the pattern only (the blocks, the order and
     the assembly map's targets and sources), not on the weights, which hold
     the geometry and the scales of a model.  The last
-    :data:`PLAN_CACHE_SIZE` patterns are kept, so that the variants of a
-    design study (same topology, other lengths, sections or stiffnesses)
-    and repeated solves of one model only gather their weights into it.
+    :data:`PLAN_CACHE_SIZE` patterns (within :data:`PLAN_CACHE_BYTES`) are
+    kept, so that the variants of a design study (same topology, other
+    lengths, sections or stiffnesses) and repeated solves of one model only
+    gather their weights into it.
 
     Parameters
     ----------
@@ -234,11 +255,13 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
     if hit is None:
         hit = _symbolic_plan(block_unknowns, pairs, order, tgt, src, symmetric,
                              ldl=symmetric and real_w)
+        size = _nbytes(hit[0]) + _nbytes(hit[1]) + sum(len(k) for k in key[2:])
         with _PLANS_LOCK:
-            _PLANS[key] = hit
-            while len(_PLANS) > PLAN_CACHE_SIZE:
+            _PLANS[key] = hit + (size,)
+            while _PLANS and (len(_PLANS) > PLAN_CACHE_SIZE or
+                              sum(v[2] for v in _PLANS.values()) > PLAN_CACHE_BYTES):
                 _PLANS.popitem(last=False)
-    template, widx = hit
+    template, widx = hit[:2]
     plan = replace(template, scatter_w=np.asarray(w, dtype=complex))
     if template.ldl is not None:
         plan = replace(plan, ldl=replace(template.ldl, weights=np.ascontiguousarray(
