@@ -377,6 +377,7 @@ class Model:
             self._elements[el.name] = el
         self._validate()
         self._velocities = self._balanced_velocities()
+        self._frames: dict[str, np.ndarray] = {}       # a straight element's frame, once
 
     # ------------------------------------------------------------------ access
     @property
@@ -566,8 +567,10 @@ class Model:
         el = self.element(element)
         s = np.asarray(s, dtype=float)
         if not isinstance(el, Bend):
-            R0 = frame_rotation(self.axis(element))
-            return np.broadcast_to(R0, s.shape + (3, 3)).copy()
+            R0 = self._frames.get(element)
+            if R0 is None:
+                R0 = self._frames[element] = frame_rotation(self.axis(element))
+            return R0.copy() if s.ndim == 0 else np.broadcast_to(R0, s.shape + (3, 3)).copy()
         c = np.array(el.center)
         a = self.position(el.start) - c
         b = self.position(el.end) - c
