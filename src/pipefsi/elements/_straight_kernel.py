@@ -107,33 +107,6 @@ def _roots(sigma, pi):
     return s1, s2
 
 
-@_jit
-def _mm4(A, B, out):
-    """``out = A @ B`` for 4x4 matrices (in place, no allocation), skipping
-    the zeros of ``A`` (a field block's system matrix has 6 of 16 entries)."""
-    for i in range(4):
-        for j in range(4):
-            out[i, j] = 0j
-        for k in range(4):
-            a = A[i, k]
-            if a != 0:
-                for j in range(4):
-                    out[i, j] += a * B[k, j]
-
-
-@_jit
-def _field4(A, s1, s2, h, T, A2, A3):
-    """``T = a0 I + a1 A + a2 A^2 + a3 A^3`` (4x4), the closed form of ``expm(A h)``;
-    ``A2, A3`` are work arrays."""
-    a0, a1, d0, d1 = _coefficients(s1, s2, h)
-    _mm4(A, A, A2)
-    _mm4(A2, A, A3)
-    for i in range(4):
-        for j in range(4):
-            T[i, j] = a1 * A[i, j] + d0 * A2[i, j] + d1 * A3[i, j]
-        T[i, i] += a0
-
-
 # 2x2 matrices as tuples (a00, a01, a10, a11): no allocation in compiled code
 
 @_jit
@@ -198,13 +171,44 @@ def _log(d):
 
 
 @_jit
-def _block2(A, s1, s2, h, m, count, logdet, T, A2, A3):
+def _bending_field(a0, a1, d0, d1, c, e, mu, rho):
+    """Blocks ``T11, T12, T22`` of ``expm(A h) = a0 I + a1 A + d0 A^2 + d1 A^3``
+    for bending in the order ``(u, theta | F, M)``, ``A`` with
+    ``A[0,1] = 1, A[0,2] = c = 1/kGA, A[1,3] = e = 1/EI, A[2,0] = -mu,
+    A[3,1] = -rho, A[3,2] = -1`` (``mu = omega^2 m``, ``rho = omega^2 r``),
+    from the closed forms of ``A^2`` and ``A^3``:
+
+    ``A^2`` rows ``[-c mu, 0, 0, e], [0, -e rho, -e, 0], [0, -mu, -mu c, 0],
+    [mu, 0, 0, -rho e]``; ``A^3`` rows ``[0, -c mu - e rho, -c^2 mu - e, 0],
+    [e mu, 0, 0, -e^2 rho], [mu^2 c, 0, 0, -mu e], [0, mu + rho^2 e,
+    mu c + rho e, 0]``.
+    """
+    T11 = (a0 - d0 * (c * mu), a1 - d1 * (c * mu + e * rho), d1 * (e * mu), a0 - d0 * (e * rho))
+    T12 = (a1 * c - d1 * (c * c * mu + e), d0 * e, -(d0 * e), a1 * e - d1 * (e * e * rho))
+    T22 = (a0 - d0 * (mu * c), -(d1 * (mu * e)), d1 * (mu * c + rho * e) - a1,
+           a0 - d0 * (rho * e))
+    return T11, T12, T22
+
+
+@_jit
+def _axial_field(a0, a1, d0, d1, Cb, Mb):
+    """Blocks ``T11, T12, T22`` of ``expm(A h)`` for ``A = [[0, C], [M, 0]]``
+    (2x2 blocks): ``A^2 = diag(C M, M C)``, ``A^3 = [[0, C M C], [M C M, 0]]``."""
+    CM = _mm(Cb, Mb)
+    MC = _mm(Mb, Cb)
+    CMC = _mm(CM, Cb)
+    T11 = (a0 + d0 * CM[0], d0 * CM[1], d0 * CM[2], a0 + d0 * CM[3])
+    T12 = (a1 * Cb[0] + d1 * CMC[0], a1 * Cb[1] + d1 * CMC[1], a1 * Cb[2] + d1 * CMC[2],
+           a1 * Cb[3] + d1 * CMC[3])
+    T22 = (a0 + d0 * MC[0], d0 * MC[1], d0 * MC[2], a0 + d0 * MC[3])
+    return T11, T12, T22
+
+
+@_jit
+def _block2(T11, T12, T22, m, count, logdet):
     """End blocks (K11, K12, K21, K22), ``log D`` (0 unless ``logdet``) and
-    clamped count of a 4x4-state block over ``2^m`` pieces of length ``h``."""
-    _field4(A, s1, s2, h, T, A2, A3)
-    T11 = (T[0, 0], T[0, 1], T[1, 0], T[1, 1])
-    T12 = (T[0, 2], T[0, 3], T[1, 2], T[1, 3])
-    T22 = (T[2, 2], T[2, 3], T[3, 2], T[3, 3])
+    clamped count of a 4x4-state block over ``2^m`` pieces, from the
+    blocks ``T11, T12, T22`` of one piece's field matrix."""
     iT, det = _inv(T12)
     K11 = _sym(_mm(iT, T11))
     K22 = _sym(_mm(T22, iT))
@@ -252,62 +256,49 @@ def straight_stiffness(omega, rho_v, props, lengths, ms, count, logdet, K, ld, J
     the segments and their halvings.  ``ld`` is 0 unless ``logdet`` (a
     complex logarithm per block and halving: a good part of the cost).
     """
-    A = np.zeros((4, 4), dtype=np.complex128)
-    T = np.empty((4, 4), dtype=np.complex128)
-    A2 = np.empty((4, 4), dtype=np.complex128)
-    A3 = np.empty((4, 4), dtype=np.complex128)
     for f in range(omega.shape[0]):
         pr = props[min(f, props.shape[0] - 1)]
         Af, EI, kGA, GJ = pr[0], pr[1], pr[2], pr[3]
         mm, rr, rhoJ, EA = pr[4], pr[5], pr[6], pr[7]
         al, iK, m_ax, rho_f = pr[8], pr[9], pr[10], pr[11]
+        w2 = omega[f] * omega[f]
+        # bending (u, theta | F, M) in the first plane; the second plane's
+        # system matrix is S A S, S = diag(1, -1, 1, -1) (the signs of the
+        # rotation and the moment), so its end blocks are those of the first
+        # with the off-diagonal signs flipped (exactly: a negation commutes
+        # with rounding), and its log D and clamped count are the same
+        c = 1.0 / kGA
+        e = 1.0 / EI
+        mu = w2 * mm
+        rho = w2 * rr
+        bs1, bs2 = _roots(-w2 * (rr / EI + mm / kGA), -(w2 * mm / EI) * (1.0 - w2 * rr / kGA))
+        # axial (uz, zeta | Fz, -P): A = [[0, C], [M, 0]]; the sign of P
+        # flips row/column 3
         C00 = 1.0 / EA
         C01 = Af / EA - al
         C10 = al - Af / EA
         C11 = Af * (2.0 * al - iK - Af / EA)
-        w2 = omega[f] * omega[f]
+        M00, M01, M10, M11 = m_ax, rho_f, -rho_f, -rho_v[f] / Af
+        Cb = (C00, -C01, C10, -C11)
+        Mb = (-w2 * M00, -w2 * M01, w2 * M10, w2 * M11)
+        CM00 = C00 * M00 + C01 * M10
+        CM01 = C00 * M01 + C01 * M11
+        CM10 = C10 * M00 + C11 * M10
+        CM11 = C10 * M01 + C11 * M11
+        as1, as2 = _roots(-w2 * (CM00 + CM11), w2 * w2 * (CM00 * CM11 - CM01 * CM10))
         for i in range(lengths.shape[0]):
             m = ms[i]
             h = lengths[i] / 2.0 ** m
-            # bending in the two planes: the second plane's system matrix is
-            # S A S, S = diag(1, -1, 1, -1) (the signs of the rotation and
-            # the moment), so its end blocks are those of the first with the
-            # off-diagonal signs flipped (exactly: a negation commutes with
-            # rounding), and its log D and clamped count are the same
-            A[:, :] = 0
-            A[0, 1] = 1.0
-            A[0, 2] = 1.0 / kGA
-            A[1, 3] = 1.0 / EI
-            A[2, 0] = -w2 * mm
-            A[3, 2] = -1.0
-            A[3, 1] = -w2 * rr
-            sigma = -w2 * (rr / EI + mm / kGA)
-            pi = -(w2 * mm / EI) * (1.0 - w2 * rr / kGA)
-            s1, s2 = _roots(sigma, pi)
-            K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, logdet, T, A2, A3)
+            a0, a1, d0, d1 = _coefficients(bs1, bs2, h)
+            T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
+            K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
             _put2(K, f, i, 0, K11, K12, K21, K22)
             _put2(K, f, i, 16, _flip(K11), _flip(K12), _flip(K21), _flip(K22))
             tot = 2.0 * lb
             neg = 2 * nb_
-            # axial (uz, zeta | Fz, -P): the sign of P flips row/column 3
-            M00, M01, M10, M11 = m_ax, rho_f, -rho_f, -rho_v[f] / Af
-            A[:, :] = 0
-            A[0, 2] = C00
-            A[0, 3] = -C01
-            A[1, 2] = C10
-            A[1, 3] = -C11
-            A[2, 0] = -w2 * M00
-            A[2, 1] = -w2 * M01
-            A[3, 0] = w2 * M10
-            A[3, 1] = w2 * M11
-            CM00 = C00 * M00 + C01 * M10
-            CM01 = C00 * M01 + C01 * M11
-            CM10 = C10 * M00 + C11 * M10
-            CM11 = C10 * M01 + C11 * M11
-            sigma = -w2 * (CM00 + CM11)
-            pi = w2 * w2 * (CM00 * CM11 - CM01 * CM10)
-            s1, s2 = _roots(sigma, pi)
-            K11, K12, K21, K22, lb, nb_ = _block2(A, s1, s2, h, m, count, logdet, T, A2, A3)
+            a0, a1, d0, d1 = _coefficients(as1, as2, h)
+            T11, T12, T22 = _axial_field(a0, a1, d0, d1, Cb, Mb)
+            K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
             _put2(K, f, i, 32, K11, K12, K21, K22)
             tot += lb
             neg += nb_
