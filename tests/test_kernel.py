@@ -304,6 +304,50 @@ def test_compiled_end_stiffness_equals_numpy_closed_forms():
         assert np.array_equal(K_only, new[0]) and not np.any(ld0)
 
 
+@pytest.mark.parametrize("block", ["bending", "axial"])
+def test_field_blocks_equal_scipy_expm(block):
+    """The compiled kernel's closed forms of one piece's field matrix
+    (``a0 I + a1 A + d0 A^2 + d1 A^3`` with ``A^2``, ``A^3`` written out)
+    against ``scipy.linalg.expm(A h)``, an independent algorithm (Pade with
+    scaling and squaring), for damped and undamped coefficients at
+    |lambda| h up to ~3 (the pieces' range)."""
+    from scipy.linalg import expm
+
+    from pipefsi.elements._straight_kernel import (_axial_field, _bending_field,
+                                                   _coefficients, _roots)
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        eta = rng.choice([0.0, 0.05])
+        z = lambda x: x * (1 + 1j * eta * rng.uniform(0.5, 1.5))         # noqa: E731
+        w2 = rng.uniform(1e2, 4e7)
+        if block == "bending":
+            c, e, mu, rho = z(1 / 2e6), z(1 / 400.0), w2 * 1.2, w2 * 1e-5
+            A = np.array([[0, 1, c, 0], [0, 0, 0, e], [-mu, 0, 0, 0], [0, -rho, -1, 0]],
+                         dtype=complex)
+            s1, s2 = _roots(-(rho * e + mu * c), -(mu * e) * (1.0 - rho * c))
+        else:
+            C = np.array([[z(1e-7), -z(2e-5)], [z(1e-5), -z(3e-13)]])
+            M = w2 * np.array([[-0.9, -0.7], [-0.7, -2e3]], dtype=complex)
+            A = np.block([[np.zeros((2, 2)), C], [M, np.zeros((2, 2))]])
+            CM = C @ M
+            s1, s2 = _roots(np.trace(CM), np.linalg.det(CM))
+        h = rng.uniform(0.02, 1.0) * 3.0 / max(abs(s1), abs(s2)) ** 0.5
+        a0, a1, d0, d1 = _coefficients(s1, s2, h)
+        if block == "bending":
+            T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
+        else:
+            T11, T12, T22 = _axial_field(a0, a1, d0, d1, tuple(C.ravel()), tuple(M.ravel()))
+        ref = expm(A * h)
+        got = {"11": T11, "12": T12, "22": T22}
+        for name, (r, cc) in {"11": (0, 0), "12": (0, 2), "22": (2, 2)}.items():
+            blk = ref[r:r + 2, cc:cc + 2]
+            # entries of very different sizes (units): each compared with
+            # the row's largest |entry| of the whole T; ~|lambda h|^3 growth
+            # of the rounding in the Cayley-Hamilton sum: 1e-11
+            scale = np.abs(ref[r:r + 2]).max(axis=1, keepdims=True)
+            assert np.all(np.abs(np.reshape(got[name], (2, 2)) - blk) <= 1e-11 * scale), name
+
+
 def test_element_mesh_kind_is_a_deprecated_alias_of_form():
     """``ElementMesh.form`` (line or orifice) was ``kind``: the old name still
     reads it, with a DeprecationWarning (``kind`` is the kind of a mode only)."""
