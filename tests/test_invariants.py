@@ -47,11 +47,12 @@ _COMMON = dict(deadline=None, database=None, print_blob=True,
 FAST = settings(max_examples=5, derandomize=True,
                 phases=(Phase.explicit, Phase.reuse, Phase.generate), **_COMMON)
 # The slow run draws the same 60 examples every time as well (CI must not
-# flake): random draws once found a network (soft springs on stiff pipes and
-# an accumulator, 2-3 Hz) whose split and unsplit solutions differ by
-# 1.5e-7 relative, old solver and new alike, above RTOL: its conditioning
-# exceeds the ~1e6 assumed below.  Explore new examples with
-# HYPOTHESIS_RANDOM=1.
+# flake); explore new examples with HYPOTHESIS_RANDOM=1.  Random draws once
+# found a network (soft springs on stiff pipes and an accumulator, 2-3 Hz)
+# whose split and unsplit solutions differ by 1.5e-7 relative, old solver
+# and new alike: its conditioning exceeds the ~1e6 assumed below, and the
+# comparisons of two models (_compare_at) now scale their tolerance with
+# the condition numbers where those are larger.
 SLOW = settings(max_examples=60, derandomize=not os.environ.get("HYPOTHESIS_RANDOM"),
                 **_COMMON)
 
@@ -210,7 +211,7 @@ def _responses(model, f, excite, nodes, rename=lambda n: n):
             for g, xs in GROUPS.items()}
 
 
-def _same_responses(force, flow, f):
+def _same_responses(force, flow, f, rtol=RTOL):
     """Compare ``{"force": (r1, r2), "flow": (r1, r2)}`` group by group.
 
     The solve's rounding is normwise, so each group is judged against the
@@ -231,7 +232,7 @@ def _same_responses(force, flow, f):
                       "pressure": s_p}}
     for kind, (r1, r2) in (("force", force), ("flow", flow)):
         for g in GROUPS:
-            _close(r1[g], r2[g], scale=scale[kind][g] + 1e-300)
+            _close(r1[g], r2[g], scale=scale[kind][g] + 1e-300, rtol=rtol)
 
 
 def _compare(m1, m2, f, net, pick, rename=lambda n: n):
@@ -241,13 +242,30 @@ def _compare(m1, m2, f, net, pick, rename=lambda n: n):
     _compare_at(m1, m2, f, net, a, fa, q, rename)
 
 
+def _condition(model, f) -> float:
+    """Largest 2-norm condition number of the (scaled) system ``K`` that the
+    solver factorises, over the frequencies ``f`` [Hz]."""
+    from pipefsi.solve.nodal import NodalSystem
+    w = 2 * np.pi * np.asarray(f, dtype=float)
+    system = NodalSystem(model, float(w.max()), stations="ends")
+    return max(np.linalg.cond(system.matrix(wi).toarray()) for wi in w)
+
+
 def _compare_at(m1, m2, f, net, a, fa, q, rename=lambda n: n):
+    """The same responses from two models of one network.  Each solution is
+    backward stable, so its relative error is at most ~cond(K) times a
+    modest multiple of eps; the difference of the two is judged at RTOL or
+    at 100 (cond_1 + cond_2) eps where that is larger (an ill-conditioned
+    draw: soft springs on stiff pipes at a few Hz reach cond ~1e9)."""
     nodes = list(net.nodes)
     force = (_responses(m1, f, f"{a}:{fa}", nodes),
              _responses(m2, f, f"{rename(a)}:{fa}", nodes, rename=rename))
     flow = (_responses(m1, f, f"{q}:q", nodes),
             _responses(m2, f, f"{rename(q)}:q", nodes, rename=rename))
-    _same_responses(force, flow, f)
+    cond = _condition(m1, f) + _condition(m2, f)
+    if cond > 1e12:                 # nearly singular: a draw that would compare nothing
+        reject()
+    _same_responses(force, flow, f, rtol=max(RTOL, 100 * cond * np.finfo(float).eps))
 
 
 # ---------------------------------------------------------------- rigid motion
