@@ -201,6 +201,11 @@ def run_job(job: dict, root: Path) -> dict:
     out = {"elements": len(model.elements), "build": t_build}
     if kind == "frf":
         f = np.linspace(F_MIN, F_MAX, job["nfreq"])
+        # one solve of the model first, untimed: the symbolic plan of its
+        # pattern is then cached (as in any study, and as in every timed
+        # repeat after the first), so that runs at n1 and n2 frequencies
+        # pay the same set-up and their difference is the marginal cost
+        pf.frequency_response(model, f[:2], excite=excite, respond=respond)
         t, times, H = clock(lambda: pf.frequency_response(model, f, excite=excite, respond=respond),
                             min_time=job.get("min_time", 2.0), max_repeat=job.get("repeat", 3))
         out.update(time=t, times=times, nfreq=int(f.size))
@@ -610,8 +615,8 @@ class Bench:
                 t_pf = min(t_pf, r["time"] / n2)
                 t_cold = cold_frf_time(model, n2, excite, respond) / n2
             f_t = np.linspace(F_MIN, F_MAX, n_tmm)
-            t_tmm, _, _ = clock(lambda: naive.tmm_frf(model, f_t, excite, respond), min_time=1.0,
-                                max_repeat=2)
+            t_tmm, _, _ = clock(lambda: naive.tmm_frf(model, f_t, excite, respond), min_time=2.0,
+                                max_repeat=5)
             t_tmm /= n_tmm
             fa = tmm_band(model)
             f_a = np.linspace(F_MIN, max(fa, 10.0 * F_MIN), 60)
@@ -1130,7 +1135,11 @@ class Report:
                  "and the evaluation of the responses included), frequencies evenly spaced over "
                  "1–1000 Hz, one excitation, two responses; best of up to 3 runs while they "
                  "take less than 5 s together (the previous solver: 3 s; its 1000-frequency "
-                 "run of the 1000-element chain once). The previous solver runs the same call "
+                 "run of the 1000-element chain once), after one untimed solve of the model "
+                 "at two frequencies (pipefsi then has the symbolic plan of the model's "
+                 "pattern cached, as in any study and as in every repeat after the first: "
+                 "docs/solver.md; the TMM comparison below also gives the time with that "
+                 "cache emptied before each call). The previous solver runs the same call "
                  "(march on trees, one sparse LU per frequency on loops) in its child "
                  "process.\n")
         L.append("### Throughput, new against previous\n")
@@ -1184,7 +1193,8 @@ class Report:
                  "point matrices, the far end's 7 conditions, a 7×7 dense solve). **Dense**: the "
                  "same relations over sub-segments with `|λ| h ≤ 3` assembled into one dense "
                  "global system per frequency, `numpy.linalg.solve`. Times per frequency over "
-                 "1–1000 Hz; pipefsi's per-frequency time is the best of its throughput run and a "
+                 "1–1000 Hz (the TMM: best of up to 5 runs of 100 frequencies); pipefsi's "
+                 "per-frequency time is the best of its throughput run and a "
                  "run right before the TMM's. *Difference* = max over responses of "
                  "max_f |H − H_pipefsi| / max_f |H_pipefsi|; the TMM is compared below the "
                  "frequency where Σ max|λ| L over its elements reaches 8 (where the product "

@@ -43,6 +43,8 @@ counts natural frequencies with the small node system.
 
 from __future__ import annotations
 
+import functools
+
 import math
 from collections.abc import Callable
 
@@ -294,14 +296,24 @@ def _join2(A, B, count: bool):
 
 def block_nonzeros(end_blocks: dict) -> tuple[np.ndarray, np.ndarray]:
     """Positions ``(rows, cols)`` in the 14x14 end stiffness that the blocks fill,
-    in the order of :func:`block_segment_stiffness` with ``dense=False``."""
+    in the order of :func:`block_segment_stiffness` with ``dense=False``
+    (read-only arrays, found once per block layout)."""
+    return _block_nonzeros(tuple((d, tuple(end_blocks[d])) for d in sorted(end_blocks,
+                                                                        reverse=True)))
+
+
+@functools.lru_cache(maxsize=16)
+def _block_nonzeros(layout: tuple) -> tuple[np.ndarray, np.ndarray]:
     rows, cols = [], []
-    for d in sorted(end_blocks, reverse=True):
-        for e in end_blocks[d]:
+    for _, blocks in layout:
+        for e in blocks:
             idx = np.concatenate([np.array(e), np.array(e) + N_END])
             rows.append(np.repeat(idx, idx.size))
             cols.append(np.tile(idx, idx.size))
-    return np.concatenate(rows), np.concatenate(cols)
+    out = np.concatenate(rows), np.concatenate(cols)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def block_segment_stiffness(field_blocks: Callable[[np.ndarray, np.ndarray], dict],
