@@ -566,3 +566,19 @@ def test_plan_cache_keeps_to_its_memory_budget(monkeypatch):
     monkeypatch.setattr(kernel, "PLAN_CACHE_BYTES", size - 1)
     NodalSystem(CASES["loops"](), 2e3, stations="ends").elimination_plan
     assert len(kernel._PLANS) <= 1 and all(v[2] <= size - 1 for v in kernel._PLANS.values())
+
+
+@pytest.mark.parametrize("name", ["chain", "loops"])
+def test_residual_from_terms_equals_kept_k(name, monkeypatch):
+    """The LDL^T path's residual from a kept K and from K summed again from
+    its terms (large systems): the same operations, so the same solutions
+    and residuals bit for bit, refinement included."""
+    import pipefsi.solve.kernel as kernel
+    sysm, w, b = _setup(name)
+    out = []
+    for keep in (2 ** 62, 0):
+        monkeypatch.setattr(kernel, "KEEP_K_BYTES", keep)
+        monkeypatch.setattr(kernel, "REFINE_TOL", 0.0)       # refine every lane
+        out.append(solve_chunk(sysm.elimination_plan, sysm.source_values(w), b))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    assert np.all(out[0][1] < 1e-14)

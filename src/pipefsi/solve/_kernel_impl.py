@@ -413,6 +413,7 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
     the norm itself).
     """
     n = Dc.shape[0] // 2
+    store_k = Kc.shape[0] > 0
     tol2 = pivot_tol * pivot_tol
     tiny[:] = False
     rowsum[:, :] = 0.0
@@ -431,7 +432,8 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
                 sr, si = cload(Vc, s_)
                 vr = vr + wt * sr
                 vi = vi + wt * si
-            cstore(Kc, q, vr, vi)
+            if store_k:
+                cstore(Kc, q, vr, vi)
             j = Ai[q]
             m = vabs(vr) + vabs(vi)
             rs = rs + m
@@ -588,16 +590,29 @@ def _ldl_solve(Lp, Li, Lc, Dc, yc, k):
 
 
 @_jit
-def _csr_residual(Kc, Ap, Ai, xc, bv, rv, k, knorm, out):
-    """``r = b - K x`` (``K`` symmetric, its upper triangle in ``Kc``) and
+def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
+    """``r = b - K x`` (``K`` symmetric, its upper triangle in ``Kc``, or,
+    where ``Kc`` has no rows, summed again from its terms as in
+    :func:`_ldl_factor`: the same operations, the same values) and
     ``|r|_inf / (|K| |x|_inf + |b|_inf)`` of every lane into ``out`` (``inf``
     where ``x`` is not finite; ``|K|`` from :func:`_ldl_factor`)."""
     n = Ap.size - 1
+    stored = Kc.shape[0] > 0
+    z = vzero()
     rv[:, :] = bv
     for i in range(n):
         for q in range(Ap[i], Ap[i + 1]):
             j = Ai[q]
-            kr, km = cload(Kc, q)
+            if stored:
+                kr, km = cload(Kc, q)
+            else:
+                kr = z
+                km = z
+                for t in range(qptr[q], qptr[q + 1]):
+                    wt = w[t]
+                    sr, si = cload(Vc, src[t])
+                    kr = kr + wt * sr
+                    km = km + wt * si
             for c in range(k):
                 ic = i * k + c
                 jc = j * k + c
@@ -660,7 +675,7 @@ def _ldl_lanes_out(Xc, perm, f0, x):
 
 @_jit
 def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_tol, Ap, Ai,
-                  qptr, Lp, Li, Rj, Rk, Pp, Pt, src, w):
+                  qptr, Lp, Li, Rj, Rk, Pp, Pt, src, w, kc_bytes):
     """Assemble, factorise (sparse LDL^T), solve and check at every frequency,
     :data:`LANES` frequencies at a time.
 
@@ -670,14 +685,18 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
     ``ld_out`` (n,) ``log det K`` when ``want_ld``.  Entry ``q`` of the CSR
     upper triangle of ``K`` (``Ap, Ai``) is the sum of the terms
     ``qptr[q]:qptr[q+1]``, ``w[t] * values[:, src[t]]`` (real weights).  A frequency with a pivot
-    below ``pivot_tol`` (see :func:`_ldl_factor`) gets ``res = inf``.
+    below ``pivot_tol`` (see :func:`_ldl_factor`) gets ``res = inf``.  The
+    assembled ``K`` is kept for the residual if it takes at most
+    ``kc_bytes``; a larger one (a large network, whose factor no longer
+    stays in cache) is summed again from its terms, which read far fewer
+    bytes.
     """
     nf = values.shape[0]
     n = Ap.size - 1
     k = b.shape[2]
     nk = n * k
     lanes = lambda m: np.zeros((2 * m, LANES))    # noqa: E731  (real, imaginary rows)
-    Kc = lanes(Ai.size)
+    Kc = lanes(Ai.size if 16 * LANES * Ai.size <= kc_bytes else 0)
     Lc = lanes(Li.size)
     Dc = lanes(n)
     Ddc = lanes(n)
@@ -699,7 +718,7 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
                             xc, Xc, k, pivot_tol, rowsum, ld, tiny, want_ld)
         if nk > 0:
             _ldl_back(Lp, Li, Lc, Dc, Xc, k)
-            _csr_residual(Kc, Ap, Ai, Xc, Bc, Rc, k, knorm, out)
+            _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, Xc, Bc, Rc, k, knorm, out)
             refine = False
             for l in range(LANES):
                 again[l] = np.isfinite(out[l]) and out[l] > refine_tol
@@ -711,7 +730,7 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
                         if again[l]:
                             Xc[2 * t, l] += Rc[2 * t, l]
                             Xc[2 * t + 1, l] += Rc[2 * t + 1, l]
-                _csr_residual(Kc, Ap, Ai, Xc, Bc, Rc, k, knorm, out)
+                _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, Xc, Bc, Rc, k, knorm, out)
         else:
             out[:] = 0.0
         _ldl_lanes_out(Xc, perm, f0, x)

@@ -413,6 +413,9 @@ def _fewer_flops_order(R, C, q, size: int):
     return R, C, q, block
 
 
+#: largest assembled ``K`` [bytes, all lanes] that the LDL^T path keeps for
+#: the residual; a larger one is summed again from its terms there
+KEEP_K_BYTES = 4 * 2 ** 20
 #: relative residual above which the LDL^T path refines a solution once
 REFINE_TOL = 1e-14
 #: a pivot at most this times the sum of ``|re| + |im|`` over its row of ``K``
@@ -467,7 +470,7 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         x = np.empty((n, size, k), dtype=complex)
         solve_all_ldl(values, np.ascontiguousarray(b, dtype=complex), x, s.perm, res, ld,
                       bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li,
-                      s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights)
+                      s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights, KEEP_K_BYTES)
     else:
         perm = plan.perm
         y = np.ascontiguousarray(b[:, perm, :], dtype=complex).reshape(n, size * k)
