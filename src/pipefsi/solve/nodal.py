@@ -665,9 +665,18 @@ class NodalSystem:
         self._flat_size = off
         us = self.unknown_scale
         bs_arr = np.array(bs)
-        pair_off = np.full((self.n_blocks, self.n_blocks), -1, dtype=np.int64)
-        for (i, j), o in self._pair_off.items():
-            pair_off[i, j] = o
+        # offset of block pair (i, j) by its key i * n_blocks + j (sorted keys:
+        # a dense n_blocks^2 table took 0.8 GB and 1.5 s at 10^4 nodes)
+        nb_ = self.n_blocks
+        keys = np.array([i * nb_ + j for i, j in self._pair_list], dtype=np.int64)
+        offs = np.array([self._pair_off[p] for p in self._pair_list], dtype=np.int64)
+
+        def pair_off(br: np.ndarray, bc: np.ndarray) -> np.ndarray:
+            k = br * nb_ + bc
+            i = np.minimum(np.searchsorted(keys, k), max(keys.size - 1, 0))
+            if not np.array_equal(keys[i], k):          # every pair was registered
+                raise RuntimeError("assembly map: a block pair outside the pattern")
+            return offs[i]
         # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local nonzeros (i, j):
         # per rotation the (a, b, t) triples with Q[a, i] Q[b, j] != 0, then all its segments
         tgt, src, val = [], [], []
@@ -699,13 +708,13 @@ class NodalSystem:
             ga, gb, w_ = ga[live], gb[live], ww[live]
             t_ = np.broadcast_to(tt, live.shape)[live]
             br, bc = self.block_of[ga], self.block_of[gb]
-            tgt.append(pair_off[br, bc] + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
+            tgt.append(pair_off(br, bc) + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
             src.append(self._seg_offset[kk] + t_)
             val.append(w_ * us[ga] * us[gb] / self.force_scale)
         r, c = self._pt_rows.astype(np.int64), self._pt_cols.astype(np.int64)
         if r.size:
             br, bc = self.block_of[r], self.block_of[c]
-            tgt.append(pair_off[br, bc] + self._pos_in_block[r] * bs_arr[bc] + self._pos_in_block[c])
+            tgt.append(pair_off(br, bc) + self._pos_in_block[r] * bs_arr[bc] + self._pos_in_block[c])
             src.append(self._seg_nnz_total + np.arange(r.size))
             val.append(np.ones(r.size))
         tgt, src, val = (np.concatenate(a) if a else np.zeros(0) for a in (tgt, src, val))
