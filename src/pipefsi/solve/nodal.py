@@ -193,6 +193,18 @@ def _ragged_arange(sizes: np.ndarray) -> np.ndarray:
     return np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)
 
 
+@functools.lru_cache(maxsize=256)
+def _cached_kernel(section, fluid, curvature: float, flexibility: float, mean_velocity: float,
+                   tension: float, omega_max: float):
+    """The :class:`~pipefsi.elements.line.LineKernel` of a line and its largest
+    wavenumber up to ``omega_max`` [1/m]: pure functions of their (immutable,
+    hashable) arguments, kept across systems (the variants of a study share
+    their sections)."""
+    props = bend_properties(line_properties(section, fluid), flexibility)
+    kern = line_kernel(props, curvature, mean_velocity, tension)
+    return kern, kern.max_wavenumber(omega_max)
+
+
 @functools.lru_cache(maxsize=64)
 def _rotation_candidates_cached(rows: bytes, cols: bytes):
     nz_rows = np.frombuffer(rows, dtype=np.int64)
@@ -355,16 +367,19 @@ class NodalSystem:
         """The kernel of line element ``el`` (shared by elements of one key); returns the key."""
         key = self._line_key(el)
         if key not in self._kernels:
-            props = bend_properties(line_properties(el.section, self.model.fluid), key[2])
+            args = (el.section, self.model.fluid) + key[1:] + (max(self.omega_max, 1e-12),)
+            try:
+                kern, kmax = _cached_kernel(*args)
+            except TypeError:                      # a section that cannot be hashed
+                kern, kmax = _cached_kernel.__wrapped__(*args)
             if key[3] != 0.0:
-                c = 1.0 / math.sqrt(props.rho_f * abs(props.inv_Ke))
+                c = 1.0 / math.sqrt(kern.props.rho_f * abs(kern.props.inv_Ke))
                 if abs(key[3]) >= c:
                     raise ModelError(f"element '{el.name}': mean_velocity {key[3]:g} m/s is not "
                                      f"below the wave speed of its liquid ({c:.4g} m/s); the flow "
                                      "terms hold for subsonic flow")
-            kern = line_kernel(props, key[1], key[3], key[4])
             self._kernels[key] = kern
-            self._kmax[key] = kern.max_wavenumber(max(self.omega_max, 1e-12))
+            self._kmax[key] = kmax
         return key
 
     def _add_outlet_kernel(self, el, end: int) -> tuple:
@@ -719,9 +734,27 @@ class NodalSystem:
             val.append(np.ones(r.size))
         tgt, src, val = (np.concatenate(a) if a else np.zeros(0) for a in (tgt, src, val))
         n_src = self._seg_nnz_total + self._pt_rows.size
-        self._scatter = sp.csr_matrix((val, (tgt.astype(np.int64),
-                                                           src.astype(np.int64))),
-                                      shape=(self._flat_size, n_src))
+        # canonical form (sorted by target, then source; duplicates summed in
+        # their order), as scipy's CSR conversion gives it
+        key = tgt.astype(np.int64) * max(n_src, 1) + src.astype(np.int64)
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        first = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]])) if key.size \
+            else np.zeros(0, dtype=np.int64)
+        data = np.add.reduceat(val[order], first) if key.size else np.zeros(0)
+        rows, cols = np.divmod(key[first], max(n_src, 1))
+        self._map = (rows, cols, data)
+        self._map_shape = (self._flat_size, n_src)
+        self._scatter_csr = None
+
+    @property
+    def _scatter(self) -> sp.csr_matrix:
+        """The assembly map as a sparse ``(flat, n_src)`` matrix (built on first use)."""
+        if self._scatter_csr is None:
+            rows, cols, data = self._map
+            indptr = np.searchsorted(rows, np.arange(self._map_shape[0] + 1))
+            self._scatter_csr = sp.csr_matrix((data, cols, indptr), shape=self._map_shape)
+        return self._scatter_csr
 
     def source_values(self, omega: np.ndarray, logdet: bool = False):
         """The assembly's source values at each frequency, ``(n, n_src)``.
@@ -761,8 +794,7 @@ class NodalSystem:
         """The :class:`~pipefsi.solve.kernel.EliminationPlan` of this system (built once)."""
         if getattr(self, "_plan", None) is None:
             from .kernel import elimination_plan
-            coo = self._scatter.tocoo()
-            src = coo.col.astype(np.int64)
+            rows, src, data = self._map
             n_seg = len(self._segments)
             # each group's pattern size (straight pipes and bends differ)
             nnz_g = np.array([self._kernels[k].nonzeros[0].size for k in self._group_keys],
@@ -780,7 +812,7 @@ class NodalSystem:
                 seg_src = src
             src = np.where(is_seg, seg_src, src - total + base[-1])
             self._plan = elimination_plan(self.block_unknowns, self._pair_off, self._order,
-                                          (coo.row, src, coo.data), symmetric=self.symmetric)
+                                          (rows, src, data), symmetric=self.symmetric)
         return self._plan
 
     @property
@@ -828,7 +860,14 @@ class NodalSystem:
             c = self._pt_coef
             w = omega[:, None]
             vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
-        flat = self._scatter @ np.ascontiguousarray(vals.T)
+        if omega.shape[0] == 1:           # one frequency: two bincounts, no sparse matrix
+            rows, cols, data = self._map
+            v = data * vals[0, cols]
+            F = self._map_shape[0]
+            flat = (np.bincount(rows, v.real, minlength=F)
+                    + 1j * np.bincount(rows, v.imag, minlength=F))[:, None]
+        else:
+            flat = self._scatter @ np.ascontiguousarray(vals.T)
         return (flat, ld, J0) if logdet else flat
 
     def blocks(self, omega: np.ndarray, count: bool = False):
