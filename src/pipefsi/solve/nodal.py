@@ -860,14 +860,7 @@ class NodalSystem:
             c = self._pt_coef
             w = omega[:, None]
             vals = np.concatenate([vals, c[:, 0] + w * (c[:, 1] + w * c[:, 2])], axis=1)
-        if omega.shape[0] == 1:           # one frequency: two bincounts, no sparse matrix
-            rows, cols, data = self._map
-            v = data * vals[0, cols]
-            F = self._map_shape[0]
-            flat = (np.bincount(rows, v.real, minlength=F)
-                    + 1j * np.bincount(rows, v.imag, minlength=F))[:, None]
-        else:
-            flat = self._scatter @ np.ascontiguousarray(vals.T)
+        flat = self._scatter @ np.ascontiguousarray(vals.T)
         return (flat, ld, J0) if logdet else flat
 
     def blocks(self, omega: np.ndarray, count: bool = False):
