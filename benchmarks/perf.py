@@ -179,6 +179,10 @@ def warm_up() -> None:
     pf.natural_frequencies(fe_baseline.cases()[2][1], 100.0)
 
 
+#: alternating rounds of the measurements whose ratio is a target
+PAIRED_ROUNDS = 5
+
+
 def cold_frf_time(model, nfreq: int, excite: str, respond) -> float:
     """Best time [s] of a forced response with the cache of symbolic plans
     emptied before each call (a model whose pattern the process has not
@@ -595,6 +599,23 @@ class Bench:
                      f"{n['modes']} / {r['modes']} modes, max |Δω|/|ω| {d:.1e}")
         return frf_rows, mode_rows
 
+    def paired(self) -> dict:
+        """Loops against trees: the two forced responses in alternating rounds,
+        the best of each [s per element-frequency] (the ratio of runs minutes
+        apart measured the machine's drift as much as the solver)."""
+        R = self.ref("loops against trees")
+        best = {"tree:100": math.inf, "loops:100": math.inf}
+        n = 1000
+        for _ in range(PAIRED_ROUNDS):
+            for case in best:
+                r = run_job(dict(kind="frf", case=case, nfreq=n, repeat=1), ROOT)
+                best[case] = min(best[case], r["time"] / (r["elements"] * n))
+        self.log(f"  loops / tree ({PAIRED_ROUNDS} alternating rounds, {n} f): "
+                 f"{best['loops:100'] * 1e6:.3g} / {best['tree:100'] * 1e6:.3g} µs per "
+                 f"element-frequency = {best['loops:100'] / best['tree:100']:.3f}")
+        return dict(loops=best["loops:100"], tree=best["tree:100"], rounds=PAIRED_ROUNDS,
+                    nfreq=n, ref=R)
+
     def naive(self, new_frf):
         import naive
         R = self.ref("naive baselines")
@@ -610,14 +631,19 @@ class Bench:
                 continue
             t_pf = nr[n2]["time"] / n2
             t_cold = None
-            if n2 * len(model.elements) <= 10 ** 5:       # again, back to back with the TMM
-                r = run_job(dict(kind="frf", case=case, nfreq=n2, min_time=2.0), ROOT)
-                t_pf = min(t_pf, r["time"] / n2)
-                t_cold = cold_frf_time(model, n2, excite, respond) / n2
             f_t = np.linspace(F_MIN, F_MAX, n_tmm)
-            t_tmm, _, _ = clock(lambda: naive.tmm_frf(model, f_t, excite, respond), min_time=2.0,
-                                max_repeat=5)
-            t_tmm /= n_tmm
+            tmm_once = lambda: naive.tmm_frf(model, f_t, excite, respond)  # noqa: E731
+            if n2 * len(model.elements) <= 10 ** 5:
+                # the TMM and pipefsi in alternating rounds, the best of each: a
+                # drift of the machine's speed affects both alike
+                t_tmm = math.inf
+                for _ in range(PAIRED_ROUNDS):
+                    t_tmm = min(t_tmm, clock(tmm_once)[0] / n_tmm)
+                    r = run_job(dict(kind="frf", case=case, nfreq=n2, repeat=1), ROOT)
+                    t_pf = min(t_pf, r["time"] / n2)
+                t_cold = cold_frf_time(model, n2, excite, respond) / n2
+            else:
+                t_tmm = clock(tmm_once, min_time=2.0, max_repeat=5)[0] / n_tmm
             fa = tmm_band(model)
             f_a = np.linspace(F_MIN, max(fa, 10.0 * F_MIN), 60)
             ref = pf.frequency_response(model, f_a, excite=excite, respond=respond)
@@ -800,8 +826,9 @@ class Report:
     """Collects the measurements and derives the targets (used by both the doc and --quick)."""
 
     def __init__(self, b: Bench, info, modes_new, frf_new, freq_rows, prev, acc, naive_rows,
-                 fe_rows, start_rows, design, profiles):
+                 fe_rows, start_rows, design, profiles, paired=None):
         self.b, self.info = b, info
+        self.paired = paired
         self.modes_new, self.frf_new, self.freq_rows = modes_new, frf_new, freq_rows
         self.prev, self.acc = prev, acc
         self.naive_rows, self.fe_rows = naive_rows, fe_rows
@@ -918,14 +945,17 @@ class Report:
                 f"{a * 1e6:.3g} µs per element-frequency"
                 + (f"; marginal (set-up excluded): previous {mb * 1e6:.3g} µs, now "
                    f"{ma * 1e6:.3g} µs, {mb / ma:.2g}×" if ma and mb and ma > 0 else ""))
-        # loops as fast as trees
-        a, _ = self.per_elf("loops:100")
-        b, _ = self.per_elf("tree:100")
+        # loops as fast as trees, from the alternating rounds (else the throughput runs)
+        pr = self.paired
+        a, b = (pr["loops"], pr["tree"]) if pr else (self.per_elf("loops:100")[0],
+                                                      self.per_elf("tree:100")[0])
         if a and b:
+            how = (f"best of {pr['rounds']} alternating rounds of {pr['nfreq']} frequencies"
+                   if pr else "the throughput runs of sec. 3")
             add("loops as fast as trees (µs per element-frequency, loops / tree, ~100 el.)",
                 "≤ 1.25", a / b, "", a / b <= 1.25,
-                note=f"loops {a * 1e6:.3g} µs, tree {b * 1e6:.3g} µs (criterion of this "
-                     "benchmark: within 25 %)")
+                note=f"loops {a * 1e6:.3g} µs, tree {b * 1e6:.3g} µs, {how} (criterion of "
+                     "this benchmark: within 25 %)")
         lin = self.linearity()
         if len(lin) >= 2:
             m = [x["marginal"] for x in lin]
@@ -1193,9 +1223,11 @@ class Report:
                  "point matrices, the far end's 7 conditions, a 7×7 dense solve). **Dense**: the "
                  "same relations over sub-segments with `|λ| h ≤ 3` assembled into one dense "
                  "global system per frequency, `numpy.linalg.solve`. Times per frequency over "
-                 "1–1000 Hz (the TMM: best of up to 5 runs of 100 frequencies); pipefsi's "
-                 "per-frequency time is the best of its throughput run and a "
-                 "run right before the TMM's. *Difference* = max over responses of "
+                 "1–1000 Hz; where pipefsi's throughput run has at most 10^5 "
+                 "element-frequencies, the TMM (100 frequencies) and pipefsi (1000) run "
+                 "in 5 alternating rounds and each takes its best (and pipefsi's throughput "
+                 "run), so that a drift of the machine's speed affects both alike; else "
+                 "the TMM's best of up to 5 runs. *Difference* = max over responses of "
                  "max_f |H − H_pipefsi| / max_f |H_pipefsi|; the TMM is compared below the "
                  "frequency where Σ max|λ| L over its elements reaches 8 (where the product "
                  "keeps its digits) and, to show why it is not enough, up to 1 kHz.\n")
@@ -1369,6 +1401,7 @@ def main(opts) -> int:
     finally:
         prev.close()
     naive_rows = safe("6. naive baselines", lambda: b.naive(frf_new), [])
+    paired = safe("6b. loops against trees, alternating", b.paired, None)
     fe_rows = safe("7. plain finite elements", b.fe, [])
     design = safe("8. design study", b.design, None)
     profiles = safe("9. profiles", b.profiles, [])
@@ -1378,7 +1411,8 @@ def main(opts) -> int:
     raw = dict(info=info, refs=b.refs, failures=b.failures, modes_new=modes_new, frf_new=frf_new,
                freq_rows=freq_rows, prev_res=prev_res, acc=acc, naive_rows=naive_rows,
                fe_rows=fe_rows, start_rows=start_rows, design=design, profiles=profiles,
-               started=started, elapsed=elapsed, load_end=load_end, quick=opts.quick)
+               started=started, elapsed=elapsed, load_end=load_end, quick=opts.quick,
+               paired=paired)
     try:            # the measurements, should the report need to be written again (--report-from)
         with open(Path(tempfile.gettempdir()) / "pipefsi-perf-last.pkl", "wb") as fh:
             pickle.dump(raw, fh)
@@ -1392,7 +1426,7 @@ def report(opts, b: Bench, raw: dict) -> int:
     b.refs, b.failures = raw["refs"], raw["failures"]
     rep = Report(b, info, raw["modes_new"], raw["frf_new"], raw["freq_rows"], raw["prev_res"],
                  raw["acc"], raw["naive_rows"], raw["fe_rows"], raw["start_rows"], raw["design"],
-                 raw["profiles"])
+                 raw["profiles"], raw.get("paired"))
     b.log("targets:")
     b.log(rep.summary_text())
     if b.failures:
