@@ -881,16 +881,26 @@ class Report:
         return r["time"] / (r["elements"] * j["nfreq"]), r["ref"]
 
     def linearity(self):
+        """Marginal cost per element-frequency of each chain: the slope of
+        ``t = set-up + marginal * elements * n`` fitted to every run of that
+        chain (sec. 3's two and the frequency series), each weighted by
+        ``1 / t`` (the runs' noise is relative); with two runs, their
+        difference quotient."""
         rows = []
         for case, r in self.frf_new.items():
             if not case.startswith("chain:") or not r.get("n1") or r["n1"] not in r \
                     or r["n2"] not in r:
                 continue
-            n, n1, n2 = r["elements"], r["n1"], r["n2"]
-            t1, t2 = r[n1]["time"], r[n2]["time"]
-            marg = (t2 - t1) / (n * (n2 - n1))
-            rows.append(dict(elements=n, n1=n1, n2=n2, t1=t1, t2=t2, marginal=marg,
-                             total=t2 / (n * n2), setup=max(0.0, t1 - marg * n * n1),
+            runs = {r["n1"]: r[r["n1"]]["time"], r["n2"]: r[r["n2"]]["time"]}
+            runs.update({x["nfreq"]: x["time"] for x in self.freq_rows if x["case"] == case})
+            n = r["elements"]
+            nf = np.array(sorted(runs), dtype=float)
+            tt = np.array([runs[k] for k in sorted(runs)])
+            A = np.column_stack([np.ones_like(nf), n * nf]) / tt[:, None]
+            (setup, marg), *_ = np.linalg.lstsq(A, np.ones_like(tt), rcond=None)
+            n1, n2 = int(nf[0]), int(nf[-1])
+            rows.append(dict(elements=n, n1=n1, n2=n2, t1=tt[0], t2=tt[-1], marginal=marg,
+                             total=tt[-1] / (n * n2), setup=max(0.0, setup), runs=len(runs),
                              build=r["build"]))
         return sorted(rows, key=lambda x: x["elements"])
 
@@ -966,7 +976,8 @@ class Report:
                 "spread of the marginal µs per element-frequency",
                 "≤ 2.5", s, "", bool(s <= 2.5),
                 note=("a marginal ≤ 0 (noise): not measured; " if not s == s else "")
-                + "marginal " + ", ".join(f"{x['elements']}: {x['marginal'] * 1e6:.3g} µs"
+                + "marginal " + ", ".join(f"{x['elements']}: {x['marginal'] * 1e6:.3g} µs "
+                                             f"({x['runs']} sweeps, {x['n1']}–{x['n2']} f)"
                                              for x in lin)
                 + ("; set-up per element " + ", ".join(
                     f"{x['elements']}: {x['setup'] / x['elements'] * 1e3:.3g} ms" for x in lin
@@ -1200,12 +1211,15 @@ class Report:
                      f"{a * 1e6:.3g} µs against {b * 1e6:.3g} µs per element-frequency, "
                      f"a ratio of {a / b:.2f}.\n")
         L.append("### Cost linear in elements and in frequencies\n")
-        L.append("3-D chains. *marginal* = (t(n2) − t(n1)) / (elements × (n2 − n1)) from two sweep "
-                 "lengths n1 < n2, so that the set-up (building the node system) drops out; "
-                 "*set-up* = what remains of t(n1); *model built* = `models.chain(n)` (not "
+        L.append("3-D chains. *marginal* = the slope of t = set-up + marginal × elements × "
+                 "frequencies fitted to every sweep of that chain (its two here and those of the "
+                 "frequency series below; each weighted by 1/t, the runs' noise being relative; "
+                 "with two sweeps n1 < n2 it is (t(n2) − t(n1)) / (elements × (n2 − n1))), so "
+                 "that the set-up (building the node system) drops out; "
+                 "*set-up* = the fit's intercept; *model built* = `models.chain(n)` (not "
                  "included in the times).\n")
-        L.append("| elements | n1, n2 frequencies | t(n1) [s] | t(n2) [s] | µs per "
-                 "element-frequency, total (n2) | marginal | set-up [s] | model built [s] |")
+        L.append("| elements | shortest, longest sweep [frequencies] | t(shortest) [s] | t(longest) [s] | µs per "
+                 "element-frequency, total (longest) | marginal | set-up [s] | model built [s] |")
         L.append("|---|---|---|---|---|---|---|---|")
         for x in self.linearity():
             L.append(f"| {x['elements']} | {x['n1']}, {x['n2']} | {x['t1']:.3g} | {x['t2']:.3g} | "
