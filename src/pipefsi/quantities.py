@@ -7,7 +7,7 @@ import numpy as np
 from .errors import ModelError
 from .modal import interpolate
 from .solve.nodal import NodalSystem, parse_location
-from .state import F, P, ZETA
+from .state import FORCE_DOFS, F, P, ZETA
 
 __all__ = ["NODE_QUANTITIES", "ELEMENT_QUANTITIES", "quantity_units", "evaluate"]
 
@@ -85,8 +85,9 @@ def _from_state(S: np.ndarray, q: str, omega: np.ndarray) -> np.ndarray:
     raise KeyError(q)
 
 
-#: node quantities that need the forces or volumes of the elements at the node
-NODE_FORCE_QUANTITIES = ("fx", "fy", "fz", "mx", "my", "mz", "q")
+#: node quantities that need the forces or volumes of the elements at the
+#: node: the support reactions and the volume flow
+NODE_FORCE_QUANTITIES = FORCE_DOFS + ("q",)
 
 
 def node_quantity(state: np.ndarray, omega: np.ndarray, location: str) -> np.ndarray:
@@ -141,8 +142,8 @@ def evaluate(system: NodalSystem, states: np.ndarray, omega: np.ndarray, locatio
         nd = model.node(name)
         ends = system.node_ends[name]
         S0 = states[:, ends[0][0], :]
-        if q in ("fx", "fy", "fz", "mx", "my", "mz"):
-            i = "fx fy fz mx my mz".split().index(q)
+        if q in FORCE_DOFS:
+            i = FORCE_DOFS.index(q)
             comp = 6 + i
             tot = sum(sign * states[:, st, comp] for st, sign in ends)
             if i < 3:

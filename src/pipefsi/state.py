@@ -49,7 +49,7 @@ import numpy as np
 
 __all__ = [
     "N_STATE", "STATE_NAMES", "STATE_UNITS", "U", "THETA", "F", "M", "P", "ZETA",
-    "NODE_DOFS", "EXCITATION_DOFS", "END_DISPLACEMENTS", "END_FORCES", "END_FORCE_SIGN",
+    "NODE_DOFS", "FORCE_DOFS", "EXCITATION_DOFS", "END_DISPLACEMENTS", "END_FORCES", "END_FORCE_SIGN",
     "N_END", "frame_rotation", "state_rotation", "end_rotation",
 ]
 
@@ -76,9 +76,13 @@ ZETA = 13
 
 #: Node degrees of freedom that can be restrained, sprung or damped (global frame).
 NODE_DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
-#: Excitations accepted at a node: external force/moment components and the
-#: volume flow ``q`` injected from the node into the line (m^3/s).
-EXCITATION_DOFS = ("fx", "fy", "fz", "mx", "my", "mz", "q", "p")
+#: External force and moment components at a node (global frame), in the
+#: order of ``F`` and ``M`` of the state: excitations and support reactions.
+FORCE_DOFS = ("fx", "fy", "fz", "mx", "my", "mz")
+#: Excitations accepted at a node: external force/moment components, the
+#: volume flow ``q`` injected from the node into the line (m^3/s) and the
+#: pressure ``p`` at an open end.
+EXCITATION_DOFS = FORCE_DOFS + ("q", "p")
 
 
 #: Per element end, the 7 state components that are the end's displacements:

@@ -58,8 +58,8 @@ from ..elements.stiffness import MAX_PIECE_KL, negative_count
 from ..elements.straight import LineProperties, line_properties
 from ..errors import ModelError
 from ..model import Model, Pipe
-from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, N_END, N_STATE, NODE_DOFS, P, ZETA,
-                     end_rotation, state_rotation)
+from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, FORCE_DOFS, N_END, N_STATE,
+                     NODE_DOFS, P, ZETA, end_rotation, state_rotation)
 
 __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "parse_location",
            "effective_restraints"]
@@ -67,8 +67,6 @@ __all__ = ["NodalSystem", "ElementMesh", "Factorisation", "INTERIOR_POINT", "par
 #: Where the eigensolver's interior node splits each line element (fraction of
 #: its length): 1/phi^2, whose sub-lengths have an irrational ratio.
 INTERIOR_POINT = (3.0 - math.sqrt(5.0)) / 2.0
-
-_FORCE_DOFS = ("fx", "fy", "fz", "mx", "my", "mz")
 
 
 def parse_location(text: str) -> tuple[str, float | None, str]:
@@ -975,8 +973,8 @@ class NodalSystem:
         b = np.zeros((omega.shape[0], self.size), dtype=complex)
         dofs = self.node_dofs[nd.name]
         us = self.unknown_scale / self.force_scale
-        if dof in _FORCE_DOFS:
-            i = _FORCE_DOFS.index(dof)
+        if dof in FORCE_DOFS:
+            i = FORCE_DOFS.index(dof)
             if NODE_DOFS[i] in self.fixed[nd.name] or dofs[i] < 0:
                 raise ModelError(f"excitation {location!r}: node {name!r} is rigidly restrained "
                                  f"in {NODE_DOFS[i]}, a load there does nothing")
@@ -1004,7 +1002,7 @@ class NodalSystem:
                         b[:, z_before] -= us[z_before]
         else:
             raise ModelError(f"excitation {location!r}: unknown DOF {dof!r}; allowed: "
-                             f"{', '.join(_FORCE_DOFS)}, q, p")
+                             f"{', '.join(FORCE_DOFS)}, q, p")
         return b
 
     def _values(self, x: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -1159,8 +1157,8 @@ class NodalSystem:
                 F[:, i] -= k * vec[:, i % 3]
             if excitation is not None:           # the unit load of the excitation
                 en, _, edof = parse_location(excitation)
-                if en == nm and edof in _FORCE_DOFS:
-                    F[:, _FORCE_DOFS.index(edof)] += 1.0
+                if en == nm and edof in FORCE_DOFS:
+                    F[:, FORCE_DOFS.index(edof)] += 1.0
         return F
 
 
