@@ -10,7 +10,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._simd import WIDTH, cload, cstore, vabs, vhmax, vlane, vload, vmax, vstore, vzero
+from ._simd import (WIDTH, cload, cstore, vabs, vhmax, vlane, vload, vmax, vprefetch, vstore,
+                    vzero)
 
 #: no reassociation: with it LLVM may split sums differently from one
 #: compilation to the next (a freshly compiled kernel and the same kernel
@@ -21,7 +22,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "d3d3c349566d6033115c9c2652bc639dd55b50ec775bf1ffcfc6936a9155de20"
+SIMD_SOURCE_SHA256 = "42d4c36e786fa592c55b8fa28dca20138d5335cab04e027ecdb7843e49e0c048"
 
 
 @_jit
@@ -367,6 +368,10 @@ def ldl_panels(Lp, Li, Rp, Rj, Rk):
     return Pp, Pt[:m + 1].copy()
 
 
+#: entries of L before a column's first that the back substitution
+#: prefetches (a few columns ahead of the one it reads)
+_PREFETCH_AHEAD = 32
+
 #: frequencies factorised side by side by the LDL^T path, as one SIMD value
 #: of each real and imaginary part (:mod:`pipefsi.solve._simd`): every index
 #: of the pattern is read once for all of them
@@ -552,18 +557,22 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
 
 @_jit
 def _ldl_back(Lp, Li, Lc, Dc, yc, k):
-    """``y <- L^-T D^-1 y``: the rest of the solve after the forward substitution."""
+    """``y <- L^-T D^-1 y``: the rest of the solve after the forward
+    substitution, in one pass from the last column (``y_j D_j^-1`` taken at
+    column ``j``: the same operations as scaling first).  The factor's
+    entries a few columns ahead are prefetched (a large factor is read from
+    memory here)."""
     n = Dc.shape[0] // 2
-    for j in range(n):
+    for j in range(n - 1, -1, -1):
+        q0 = Lp[j] - _PREFETCH_AHEAD
+        for q in range(max(q0, 0), max(q0 + Lp[j + 1] - Lp[j], 0)):
+            vprefetch(Lc, 2 * q)
+            vprefetch(Lc, 2 * q + 1)
         er, ei = cload(Dc, j)
         for c in range(k):
             jc = j * k + c
             ar, ai = cload(yc, jc)
-            cstore(yc, jc, ar * er - ai * ei, ar * ei + ai * er)
-    for j in range(n - 1, -1, -1):
-        for c in range(k):
-            jc = j * k + c
-            sr, si = cload(yc, jc)
+            sr, si = ar * er - ai * ei, ar * ei + ai * er
             for q in range(Lp[j], Lp[j + 1]):
                 rc = Li[q] * k + c
                 lr, lm = cload(Lc, q)

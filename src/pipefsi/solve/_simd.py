@@ -30,6 +30,8 @@ Complex lanes are kept as two such values, real and imaginary parts
     as a float.
 ``vsum(v)``, ``vhmax(v)``
     Sum and maximum of the eight lanes.
+``vprefetch(a, i)``
+    A hint to bring row ``i`` of ``a`` into the cache (no effect on values).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from numba import types
 from numba.core.extending import intrinsic, models, overload, register_model
 
 __all__ = ["WIDTH", "cload", "cstore", "vload", "vstore", "vsplat", "vzero", "vmax", "vabs",
-           "vsqrt", "vlane", "vsum", "vhmax"]
+           "vsqrt", "vlane", "vsum", "vhmax", "vprefetch"]
 
 #: lanes of one vector value
 WIDTH = 8
@@ -226,6 +228,26 @@ vabs = _unary("llvm.fabs")
 vabs.__doc__ = "Lane-wise modulus."
 vsqrt = _unary("llvm.sqrt")
 vsqrt.__doc__ = "Lane-wise square root."
+
+
+@intrinsic
+def vprefetch(typingctx, a, i):
+    """Prefetch row ``i`` of a C-contiguous ``(rows, 8)`` float64 array into
+    the cache (LLVM ``prefetch``, read, high locality); no effect on values."""
+    if not (_is_rows(a) and isinstance(i, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        i64 = context.cast(builder, args[1], sig.args[1], types.intp)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        name = "llvm.prefetch.p0i8"
+        fn = builder.module.globals.get(name) or ir.Function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), name)
+        p = builder.bitcast(_row_pointer(context, builder, sig.args[0], args[0], i64), i8p)
+        builder.call(fn, [p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return types.void(a, i), codegen
 
 
 @intrinsic
