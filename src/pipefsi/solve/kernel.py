@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -195,12 +195,11 @@ def clear_plan_cache() -> None:
 
 def _nbytes(obj) -> int:
     """Bytes of the arrays of a plan (and of its LDL^T plan)."""
-    import dataclasses
     if obj is None:
         return 0
     if isinstance(obj, np.ndarray):
         return obj.nbytes
-    return sum(_nbytes(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+    return sum(_nbytes(getattr(obj, f.name)) for f in fields(obj)
                if f.name == "ldl" or isinstance(getattr(obj, f.name), np.ndarray))
 
 

@@ -271,6 +271,7 @@ class NodalSystem:
         self.interior = bool(interior)
         self.fixed = effective_restraints(model)
         self._groups = _orifice_groups(model)
+        self._keys: dict[str, tuple] = {}                 # element -> _line_key, found once
         self._layout_stations(stations)
         self._set_scales()
         self._number_unknowns()
@@ -324,7 +325,6 @@ class NodalSystem:
         self.meshes: dict[str, ElementMesh] = {}
         self._kernels: dict[tuple, LineKernel] = {}
         self._kmax: dict[tuple, float] = {}
-        self._frame0: dict[str, np.ndarray] = {}
         st = 0
         for el in self.model.elements:
             if isinstance(el, Pipe):
@@ -333,9 +333,7 @@ class NodalSystem:
                 L = self.model.length(el.name)
                 n = max(1, int(math.ceil(self._kmax[key] * L / MAX_PIECE_KL))) \
                     if stations == "pieces" else 1
-                frame0 = self.model.frame(el.name, 0.0)
-                self._frame0[el.name] = frame0
-                Q = state_rotation(frame0)
+                Q = state_rotation(self.model.frame(el.name, 0.0))
                 self.meshes[el.name] = ElementMesh(el.name, "line", st, n, L, Q, kern.props,
                                                    kern, kern.curvature)
                 st += n + 1
@@ -353,12 +351,12 @@ class NodalSystem:
     def _line_key(self, el) -> tuple:
         """Key of a line element's field equations: section, curvature, flexibility,
         mean velocity and static effective tension (found once per element)."""
-        keys = self.__dict__.setdefault("_keys", {})
-        key = keys.get(el.name)
+        key = self._keys.get(el.name)
         if key is None:
             m = self.model
-            key = keys[el.name] = (id(el.section), m.curvature(el.name), m.flexibility(el.name),
-                                   m.mean_velocity(el.name), m.effective_tension(el.name))
+            key = (id(el.section), m.curvature(el.name), m.flexibility(el.name),
+                   m.mean_velocity(el.name), m.effective_tension(el.name))
+            self._keys[el.name] = key
         return key
 
     def _add_kernel(self, el) -> tuple:
@@ -367,9 +365,11 @@ class NodalSystem:
         if key not in self._kernels:
             args = (el.section, self.model.fluid) + key[1:] + (max(self.omega_max, 1e-12),)
             try:
-                kern, kmax = _cached_kernel(*args)
+                hash(args)
+                kernel_of = _cached_kernel
             except TypeError:                      # a section that cannot be hashed
-                kern, kmax = _cached_kernel.__wrapped__(*args)
+                kernel_of = _cached_kernel.__wrapped__
+            kern, kmax = kernel_of(*args)
             if key[3] != 0.0:
                 c = 1.0 / math.sqrt(kern.props.rho_f * abs(kern.props.inv_Ke))
                 if abs(key[3]) >= c:
@@ -512,9 +512,7 @@ class NodalSystem:
             key = self._line_key(el)
             pts = self.points[el.name]
             outlet = model.outlet_end(el.name)
-            # a straight element's frame is the same all along
-            frames = model.frame(el.name, np.array([p[0] for p in pts])) if key[1] != 0.0 \
-                else [self._frame0[el.name]] * len(pts)
+            frames = model.frame(el.name, np.array([p[0] for p in pts]))
             for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
                 # the segment at a free outlet has its own kernel (docs/flow.md#ends)
                 at = outlet if outlet is not None and j == (len(pts) - 2 if outlet == 1 else 0) \
