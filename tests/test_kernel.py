@@ -582,3 +582,57 @@ def test_residual_from_terms_equals_kept_k(name, monkeypatch):
         out.append(solve_chunk(sysm.elimination_plan, sysm.source_values(w), b))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
     assert np.all(out[0][1] < 1e-14)
+
+
+_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in _EXAMPLES.glob("*.toml")) + ["ladder"])
+def test_symmetric_from_the_parts_equals_the_assembled_test(name):
+    """NodalSystem.symmetric (each kernel and the point terms, tested apart)
+    against the definition on the assembled K at a generic complex
+    frequency: K - K^T within 1e-13 of max |K|.  The examples hold
+    hoses, bends, orifices, accumulators, viscoelastic walls and a mean
+    flow (the one non-symmetric case)."""
+    model = _ladder() if name == "ladder" else pf.io.load(_EXAMPLES / name)
+    sysm = NodalSystem(model, 2 * np.pi * 500.0, stations="ends")
+    K = sysm.matrix(2 * np.pi * 500.0 * complex(0.61, 0.043)).toarray()
+    # symmetric systems reach |K - K^T| ~ 1e-16 max|K| here, the flow one ~1e-3:
+    # the 1e-13 threshold of the definition is far from both
+    by_definition = bool(np.abs(K - K.T).max() <= 1e-13 * np.abs(K).max())
+    assert sysm.symmetric == by_definition
+    assert by_definition == (name != "pipe_with_flow.toml")
+
+
+def test_a_non_reciprocal_part_makes_the_system_non_symmetric():
+    """A kernel whose end stiffness is not symmetric, and point terms that
+    are not, are each found (the LDL^T path would otherwise solve the
+    symmetric part of K and its residual, on the upper triangle, would not
+    see it)."""
+    from dataclasses import dataclass
+
+    from pipefsi.solve.nodal import kernel_is_reciprocal
+    sysm = NodalSystem(models.chain(3), 2 * np.pi * 500.0, stations="ends")
+    key = sysm._group_keys[0]
+    kern = sysm._kernels[key]
+
+    rows, cols = kern.nonzeros
+    off = int(np.flatnonzero(rows != cols)[0])
+
+    @dataclass(frozen=True, eq=False)
+    class Skewed(type(kern)):
+        def stiffness(self, omega, lengths, kmax, **kw):
+            K, *rest = super().stiffness(omega, lengths, kmax, **kw)
+            K = K.copy()
+            K[..., off] *= 1 + 1e-9                # one entry of a symmetric pair
+            return (K, *rest)
+    skew = Skewed(**{f: getattr(kern, f) for f in kern.__dataclass_fields__})
+    w = sysm.omega_max
+    assert kernel_is_reciprocal(kern, w, sysm._kmax[key])
+    assert not kernel_is_reciprocal(skew, w, sysm._kmax[key])
+    assert sysm.symmetric
+    pts = NodalSystem(models.chain(3), 2 * np.pi * 500.0, stations="ends")
+    off = np.flatnonzero(pts._pt_rows != pts._pt_cols)[0]
+    pts._pt_coef = pts._pt_coef.copy()
+    pts._pt_coef[off, 0] *= 1 + 1e-9
+    assert not pts.symmetric

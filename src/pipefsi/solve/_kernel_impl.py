@@ -610,6 +610,31 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
     z = vzero()
     rv[:, :] = bv
     for i in range(n):
+        if k == 1:
+            # r_i in registers through row i (its other terms come from the
+            # rows before, by symmetry): the same operations in the same order
+            ar, ai = cload(rv, i)
+            xr, xi = cload(xc, i)
+            for q in range(Ap[i], Ap[i + 1]):
+                j = Ai[q]
+                if stored:
+                    kr, km = cload(Kc, q)
+                else:
+                    kr = z
+                    km = z
+                    for t in range(qptr[q], qptr[q + 1]):
+                        wt = w[t]
+                        sr, si = cload(Vc, src[t])
+                        kr = kr + wt * sr
+                        km = km + wt * si
+                ur, ui = cload(xc, j)
+                ar = ar - (kr * ur - km * ui)
+                ai = ai - (kr * ui + km * ur)
+                if j != i:
+                    cr, ci = cload(rv, j)
+                    cstore(rv, j, cr - (kr * xr - km * xi), ci - (kr * xi + km * xr))
+            cstore(rv, i, ar, ai)
+            continue
         for q in range(Ap[i], Ap[i + 1]):
             j = Ai[q]
             if stored:
@@ -655,36 +680,45 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
 def _ldl_lanes_in(values, b, perm, f0, Vc, Bc):
     """Source values and right-hand sides (``b[f, perm[t], c]`` into row
     ``t * k + c``) of frequencies ``f0 ...`` into the lanes (lanes past the
-    end repeat the last frequency)."""
+    end repeat the last frequency).  Entry by entry, the lanes innermost:
+    the lanes' rows are read side by side and the lane arrays written in
+    order (lane by lane wrote each lane array eight times over with a
+    stride, from memory once a large network's arrays leave the cache)."""
     nf = values.shape[0]
     k = b.shape[2]
+    fl = np.empty(LANES, dtype=np.int64)
     for l in range(LANES):
-        f = min(f0 + l, nf - 1)
-        for s_ in range(values.shape[1]):
-            v = values[f, s_]
+        fl[l] = min(f0 + l, nf - 1)
+    for s_ in range(values.shape[1]):
+        for l in range(LANES):
+            v = values[fl[l], s_]
             Vc[2 * s_, l] = v.real
             Vc[2 * s_ + 1, l] = v.imag
-        for t in range(perm.size):
-            for c in range(k):
-                v = b[f, perm[t], c]
+    for t in range(perm.size):
+        for c in range(k):
+            for l in range(LANES):
+                v = b[fl[l], perm[t], c]
                 Bc[2 * (t * k + c), l] = v.real
                 Bc[2 * (t * k + c) + 1, l] = v.imag
 
 
 @_jit
 def _ldl_lanes_out(Xc, perm, f0, x):
-    """The lanes' solutions into ``x[f0 + l, perm[t], c]``."""
+    """The lanes' solutions into ``x[f0 + l, perm[t], c]`` (entry by entry,
+    the lanes innermost, as :func:`_ldl_lanes_in`)."""
     k = x.shape[2]
-    for l in range(min(LANES, x.shape[0] - f0)):
-        f = f0 + l
-        for t in range(perm.size):
-            for c in range(k):
-                x[f, perm[t], c] = complex(Xc[2 * (t * k + c), l], Xc[2 * (t * k + c) + 1, l])
+    nl = min(LANES, x.shape[0] - f0)
+    for t in range(perm.size):
+        for c in range(k):
+            for l in range(nl):
+                x[f0 + l, perm[t], c] = complex(Xc[2 * (t * k + c), l],
+                                                Xc[2 * (t * k + c) + 1, l])
 
 
 @_jit
 def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_tol, Ap, Ai,
-                  qptr, Lp, Li, Rj, Rk, Pp, Pt, src, w, kc_bytes):
+                  qptr, Lp, Li, Rj, Rk, Pp, Pt, src, w, Kc, Lc, Dc, Ddc, xc, Vc, Bc, Xc, Rc,
+                  rowsum):
     """Assemble, factorise (sparse LDL^T), solve and check at every frequency,
     :data:`LANES` frequencies at a time.
 
@@ -694,27 +728,21 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
     ``ld_out`` (n,) ``log det K`` when ``want_ld``.  Entry ``q`` of the CSR
     upper triangle of ``K`` (``Ap, Ai``) is the sum of the terms
     ``qptr[q]:qptr[q+1]``, ``w[t] * values[:, src[t]]`` (real weights).  A frequency with a pivot
-    below ``pivot_tol`` (see :func:`_ldl_factor`) gets ``res = inf``.  The
-    assembled ``K`` is kept for the residual if it takes at most
-    ``kc_bytes``; a larger one (a large network, whose factor no longer
-    stays in cache) is summed again from its terms, which read far fewer
-    bytes.
+    below ``pivot_tol`` (see :func:`_ldl_factor`) gets ``res = inf``.
+
+    ``Kc ... rowsum`` are the work arrays (``(2 * entries, LANES)`` floats,
+    ``rowsum`` ``(size, LANES)``; see
+    :class:`pipefsi.solve.kernel.LDLWorkspace`), reused from chunk to chunk
+    (allocating a large network's factor for every chunk cost as much as a
+    fifth of the solve).  ``Kc`` with no rows: the assembled ``K`` is not
+    kept for the residual but summed again from its terms (a large network,
+    whose factor no longer stays in cache: that reads far fewer bytes).
     """
     nf = values.shape[0]
     n = Ap.size - 1
     k = b.shape[2]
     nk = n * k
-    lanes = lambda m: np.zeros((2 * m, LANES))    # noqa: E731  (real, imaginary rows)
-    Kc = lanes(Ai.size if 16 * LANES * Ai.size <= kc_bytes else 0)
-    Lc = lanes(Li.size)
-    Dc = lanes(n)
-    Ddc = lanes(n)
-    xc = lanes(n)
-    Vc = lanes(values.shape[1])
-    Bc = lanes(nk)
-    Xc = lanes(nk)
-    Rc = lanes(nk)
-    rowsum = np.zeros((n, LANES))
+    xc[:, :] = 0.0                    # the factor's work vector starts (and ends) at zero
     ld = np.zeros(LANES, dtype=np.complex128)
     tiny = np.zeros(LANES, dtype=np.bool_)
     again = np.zeros(LANES, dtype=np.bool_)

@@ -79,17 +79,22 @@ def iter_states(system: NodalSystem, omega: np.ndarray,
     x : (m, size) or (m, size, k) complex
         Scaled solutions (:meth:`NodalSystem.station_states` converts them).
     """
-    from .kernel import solve_chunk
+    from .kernel import LDLWorkspace, solve_chunk
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     n = omega.shape[0]
     plan = system.elimination_plan
     step = chunk_size(system)
+    work = None
     for a in range(0, n, step):
         idx = np.arange(a, min(n, a + step))
         w = omega[idx]
         b = np.asarray(rhs(w), dtype=complex)
         vec = b.ndim == 2
-        x, res = solve_chunk(plan, system.source_values(w), b[:, :, None] if vec else b)
+        b3 = b[:, :, None] if vec else b
+        vals = system.source_values(w)
+        if work is None and plan.ldl is not None:
+            work = LDLWorkspace(plan, vals.shape[1], b3.shape[2])     # for every chunk
+        x, res = solve_chunk(plan, vals, b3, workspace=work)
         if vec:
             x = x[:, :, 0]
         for i in np.flatnonzero(~(res <= _RESIDUAL_TOL)):

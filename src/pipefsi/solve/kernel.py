@@ -44,7 +44,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 __all__ = ["EliminationPlan", "SparseLDLPlan", "elimination_plan", "clear_plan_cache",
-           "solve_chunk", "multiply", "work_bytes"]
+           "LDLWorkspace", "solve_chunk", "multiply", "work_bytes"]
 
 
 @dataclass(frozen=True)
@@ -424,8 +424,59 @@ REFINE_TOL = 1e-14
 PIVOT_TOL = 1e-13
 
 
+class LDLWorkspace:
+    """Work arrays of the LDL^T path of :func:`solve_chunk`, reused from chunk to chunk.
+
+    The factor of :data:`~pipefsi.solve._kernel_impl.LANES` frequencies and
+    its lane arrays depend on the plan, the number of source values and the
+    right-hand sides per frequency, not on the chunk's length: one
+    workspace serves every chunk of a sweep (a fresh factor for every chunk
+    of a large network cost as much as a fifth of its solve, in page faults
+    and zeroing).  Not shared between threads.
+
+    Parameters
+    ----------
+    plan : EliminationPlan
+        A plan with an LDL^T part (:attr:`EliminationPlan.ldl`).
+    n_src : int
+        Source values per frequency.
+    k : int
+        Right-hand sides per frequency.
+
+    Attributes
+    ----------
+    arrays : tuple of ndarray
+        ``K`` (no rows when above :data:`KEEP_K_BYTES`), ``L``, ``D^-1``,
+        ``D``, the work vector, the source values, the right-hand sides,
+        solutions and residuals as ``(2 * entries, LANES)`` floats, and the
+        row sums ``(size, LANES)``.
+    nbytes : int
+    """
+
+    def __init__(self, plan: EliminationPlan, n_src: int, k: int):
+        from ._kernel_impl import LANES
+        if plan.ldl is None:
+            raise ValueError("LDLWorkspace: the plan has no LDL^T part (K is not symmetric)")
+        s = plan.ldl
+        n = plan.size
+        self.plan, self.n_src, self.k = plan, int(n_src), int(k)
+
+        def lanes(m):
+            return np.zeros((2 * m, LANES))
+        keep = s.Ai.size if 16 * LANES * s.Ai.size <= KEEP_K_BYTES else 0
+        self.arrays = (lanes(keep), lanes(s.Li.size), lanes(n), lanes(n), lanes(n),
+                       lanes(self.n_src), lanes(n * k), lanes(n * k), lanes(n * k),
+                       np.zeros((n, LANES)))
+        self.nbytes = sum(a.nbytes for a in self.arrays)
+
+    def fits(self, plan: EliminationPlan, n_src: int, k: int) -> bool:
+        """Whether this workspace serves a solve of ``plan`` with these sizes."""
+        return plan is self.plan and int(n_src) == self.n_src and int(k) == self.k
+
+
 def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
-                logdet: bool = False, pivoting: bool | None = None):
+                logdet: bool = False, pivoting: bool | None = None,
+                workspace: LDLWorkspace | None = None):
     """Assemble, factorise and solve at every frequency of a chunk.
 
     Parameters
@@ -444,6 +495,9 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         step of iterative refinement where the residual exceeds
         :data:`REFINE_TOL`.  Either way the residual tells
         the caller where to solve again with full pivoting.
+    workspace : LDLWorkspace, optional
+        The LDL^T path's work arrays, from an earlier chunk of the same
+        sweep (made here when not given or when they do not fit).
 
     Returns
     -------
@@ -466,10 +520,12 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
     values = np.ascontiguousarray(values, dtype=complex)
     if not pivoting:
         s = plan.ldl
+        if workspace is None or not workspace.fits(plan, values.shape[1], k):
+            workspace = LDLWorkspace(plan, values.shape[1], k)
         x = np.empty((n, size, k), dtype=complex)
         solve_all_ldl(values, np.ascontiguousarray(b, dtype=complex), x, s.perm, res, ld,
                       bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li,
-                      s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights, KEEP_K_BYTES)
+                      s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights, *workspace.arrays)
     else:
         perm = plan.perm
         y = np.ascontiguousarray(b[:, perm, :], dtype=complex).reshape(n, size * k)

@@ -200,7 +200,57 @@ def _cached_kernel(section, fluid, curvature: float, flexibility: float, mean_ve
     their sections)."""
     props = bend_properties(line_properties(section, fluid), flexibility)
     kern = line_kernel(props, curvature, mean_velocity, tension)
-    return kern, kern.max_wavenumber(omega_max)
+    kmax = kern.max_wavenumber(omega_max)
+    return kern, kmax, kernel_is_reciprocal(kern, omega_max, kmax)
+
+
+#: lengths [1 / kmax] at which :func:`kernel_is_reciprocal` tests a kernel:
+#: a short piece, about one and a half waves and a piece that the kernel
+#: halves several times
+_RECIPROCITY_LENGTHS = (0.37, 2.9, 23.0)
+
+
+def kernel_is_reciprocal(kern: LineKernel, omega_max: float, kmax: float) -> bool:
+    """Whether a line kernel's end stiffness is complex symmetric.
+
+    Tested on its nonzeros at a generic complex frequency (about
+    ``0.38 omega_max``, slightly damped) and three lengths (short, about a
+    wavelength, many wavelengths: :data:`_RECIPROCITY_LENGTHS`): each pair
+    ``K_rc, K_cr`` within ``1e-13 sqrt(R_r R_c)``, ``R_i`` the largest
+    modulus in row ``i`` (the entries span many orders of magnitude in
+    physical units; this is the scale of entry ``(r, c)`` in the balanced
+    matrix, as the node system's scaled unknowns see it).  A model at rest is reciprocal, a mean
+    flow is not (its kernels are never tested: they are non-symmetric by
+    construction).  The assembly into the node system is a congruence
+    (``Q^T K Q`` with the end rotations, scaled by ``s_a s_b``), so ``K``
+    of the node system is symmetric exactly when every kernel and the
+    point terms are (:attr:`NodalSystem.symmetric`).
+
+    Parameters
+    ----------
+    kern : LineKernel
+    omega_max : float
+        Largest angular frequency of the analysis [rad/s].
+    kmax : float
+        The kernel's largest wavenumber up to it [1/m].
+
+    Returns
+    -------
+    bool
+    """
+    if kern.mean_velocity != 0.0:
+        return False
+    w = max(omega_max, 1.0) * complex(0.3819660112501051, 0.0557280900008367)
+    k = max(kmax, 1e-9)
+    lengths = np.array(_RECIPROCITY_LENGTHS) / k
+    vals = kern.stiffness(np.array([w]), lengths, kmax, dense=False, logdet=False)[0][0]
+    rows, cols = kern.nonzeros
+    K = np.zeros((lengths.size, N_STATE, N_STATE), dtype=complex)
+    K[:, rows, cols] = vals
+    R = np.abs(K).max(axis=2)
+    d = np.abs(K - np.swapaxes(K, 1, 2))
+    return bool(np.all(np.isfinite(K)) and np.all(d <= 1e-13 * np.sqrt(R[:, :, None]
+                                                                     * R[:, None, :])))
 
 
 @functools.lru_cache(maxsize=64)
@@ -297,7 +347,7 @@ class NodalSystem:
         if [e.name for e in old_els] != [e.name for e in new_els]:
             raise ValueError("with_values: the models have different elements")
         key_map: dict[tuple, tuple] = {}
-        new._kernels, new._kmax = {}, {}
+        new._kernels, new._kmax, new._reciprocal = {}, {}, {}
         new_meshes = {}
         for eo, en in zip(old_els, new_els):
             m = self.meshes[eo.name]
@@ -325,6 +375,7 @@ class NodalSystem:
         self.meshes: dict[str, ElementMesh] = {}
         self._kernels: dict[tuple, LineKernel] = {}
         self._kmax: dict[tuple, float] = {}
+        self._reciprocal: dict[tuple, bool] = {}
         st = 0
         for el in self.model.elements:
             if isinstance(el, Pipe):
@@ -369,7 +420,7 @@ class NodalSystem:
                 kernel_of = _cached_kernel
             except TypeError:                      # a section that cannot be hashed
                 kernel_of = _cached_kernel.__wrapped__
-            kern, kmax = kernel_of(*args)
+            kern, kmax, reciprocal = kernel_of(*args)
             if key[3] != 0.0:
                 c = 1.0 / math.sqrt(kern.props.rho_f * abs(kern.props.inv_Ke))
                 if abs(key[3]) >= c:
@@ -378,6 +429,7 @@ class NodalSystem:
                                      "terms hold for subsonic flow")
             self._kernels[key] = kern
             self._kmax[key] = kmax
+            self._reciprocal[key] = reciprocal
         return key
 
     def _add_outlet_kernel(self, el, end: int) -> tuple:
@@ -388,6 +440,8 @@ class NodalSystem:
         if okey not in self._kernels:
             self._kernels[okey] = dataclasses.replace(self._kernels[key], outlet=end)
             self._kmax[okey] = self._kmax[key]
+            self._reciprocal[okey] = kernel_is_reciprocal(self._kernels[okey], self.omega_max,
+                                                          self._kmax[okey])
         return okey
 
     def kernel(self, element: str) -> LineKernel:
@@ -815,22 +869,34 @@ class NodalSystem:
     def symmetric(self) -> bool:
         """Whether ``K(omega)`` is complex symmetric (reciprocal model).
 
-        Tested once, on ``K`` at a generic complex frequency: every element
-        and point component of a model at rest is reciprocal, so this holds
-        to rounding; it lets the forced response take the LDL^T path of
-        :func:`pipefsi.solve.kernel.solve_chunk`.  A mean flow makes ``K``
-        non-symmetric (docs/flow.md), however slow: such a system is never
-        taken for symmetric.
+        Every element and point component of a model at rest is reciprocal,
+        so this holds to rounding; it lets the forced response take the
+        LDL^T path of :func:`pipefsi.solve.kernel.solve_chunk`.  Tested on
+        the parts: each line kernel once (:func:`kernel_is_reciprocal`, kept
+        with the kernel across systems) and the point terms here; the
+        assembly is a congruence, so ``K`` is symmetric exactly when its
+        parts are (tests/test_kernel.py checks this against ``K`` itself).
+        A mean flow makes ``K`` non-symmetric (docs/flow.md), however slow:
+        such a system is never taken for symmetric.
         """
-        if getattr(self, "_symmetric", None) is None and any(
-                k.mean_velocity != 0.0 for k in self._kernels.values()):
-            self._symmetric = False
         if getattr(self, "_symmetric", None) is None:
-            w = max(self.omega_max, 1.0) * complex(0.3819660112501051, 0.0557280900008367)
-            flat = self._flat(np.array([w]))[:, 0]
-            d = np.abs(flat - flat[self._transposed_flat()])
-            self._symmetric = bool(d.max() <= 1e-13 * np.abs(flat).max()) if flat.size else True
+            self._symmetric = (all(self._reciprocal[k] for k in self._group_keys)
+                               and self._points_symmetric())
         return self._symmetric
+
+    def _points_symmetric(self) -> bool:
+        """Whether the point terms (each ``c0 + c1 omega + c2 omega^2``, summed
+        per entry) are symmetric, to ``1e-13`` of the largest coefficient."""
+        r, c, coef = self._pt_rows, self._pt_cols, self._pt_coef
+        if r.size == 0:
+            return True
+        n = max(self.size, 1)
+        key = np.concatenate([r * n + c, c * n + r])
+        u, inv = np.unique(key, return_inverse=True)
+        acc = np.zeros((2, u.size, 3), dtype=complex)
+        np.add.at(acc[0], inv[:r.size], coef)
+        np.add.at(acc[1], inv[r.size:], coef)
+        return bool(np.abs(acc[0] - acc[1]).max() <= 1e-13 * np.abs(coef).max())
 
     def _transposed_flat(self) -> np.ndarray:
         """For each position of the flat block storage, the position of the
