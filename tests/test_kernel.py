@@ -332,7 +332,7 @@ def test_field_blocks_equal_scipy_expm(block):
             CM = C @ M
             s1, s2 = _roots(np.trace(CM), np.linalg.det(CM))
         h = rng.uniform(0.02, 1.0) * 3.0 / max(abs(s1), abs(s2)) ** 0.5
-        a0, a1, d0, d1 = _coefficients(s1, s2, h)
+        a0, a1, d0, d1 = _coefficients(s1, s2, np.sqrt(s1), np.sqrt(s2), h)
         if block == "bending":
             T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
         else:
@@ -636,3 +636,51 @@ def test_a_non_reciprocal_part_makes_the_system_non_symmetric():
     pts._pt_coef = pts._pt_coef.copy()
     pts._pt_coef[off, 0] *= 1 + 1e-9
     assert not pts.symmetric
+
+
+def test_buffer_pool_never_shares_a_buffer():
+    """Two buffers taken at once are distinct memory; a buffer given back is
+    handed out again (the pool's purpose); arrays not from the pool, and a
+    buffer given twice, are ignored; the pool keeps at most POOL_BYTES."""
+    from pipefsi.solve import buffers
+    buffers.clear()
+    a = buffers.take((100, 7))
+    b = buffers.take((100, 7))
+    assert not np.shares_memory(a, b)
+    raw = a.base
+    buffers.give(a)
+    buffers.give(a)                                     # twice: once in the pool
+    c = buffers.take((50, 7))
+    d = buffers.take((50, 7))
+    assert c.base is raw and d.base is not raw          # the one free buffer, once
+    buffers.give(np.empty((100, 7), dtype=complex))     # not from the pool: ignored
+    e = buffers.take((100, 7))
+    assert e.base is not raw and not np.shares_memory(e, b)
+    big = [buffers.take((buffers.POOL_BYTES // 64,), np.uint8) for _ in range(80)]
+    for x in big:
+        buffers.give(x)
+    assert sum(r.nbytes for r in buffers._FREE) <= buffers.POOL_BYTES
+    huge = buffers.take((buffers.POOL_BYTES // 2,), np.uint8)  # above a quarter: never pooled
+    buffers.give(huge)
+    assert all(r is not huge.base for r in buffers._FREE)
+    buffers.clear()
+
+
+def test_iter_states_reuse_gives_the_same_solutions():
+    """Solutions yielded in one reused buffer (chunk after chunk, copied by
+    the caller) equal those of new arrays per chunk, bit for bit, on a
+    sweep of several chunks; without ``reuse`` every chunk's array stays
+    valid after the next."""
+    from pipefsi.solve import frf
+    sysm, _, _ = _setup("tree", nf=1)
+    w = 2 * np.pi * np.linspace(3.0, 900.0, 700)
+    step = frf.chunk_size(sysm)
+    node = sysm.model.elements[5].start
+    rhs = lambda ww: sysm.rhs(ww, f"{node}:fy")                     # noqa: E731
+    kept = list(frf.iter_states(sysm, w, rhs))
+    assert len(kept) >= 2 or step >= w.size
+    again = [(i, x.copy()) for i, x in frf.iter_states(sysm, w, rhs, reuse=True)]
+    for (i1, x1), (i2, x2) in zip(kept, again):
+        assert np.array_equal(i1, i2) and np.array_equal(x1, x2)
+    ref = frf.solve_states(sysm, w, rhs)
+    assert np.array_equal(np.concatenate([x for _, x in kept]), ref)

@@ -847,7 +847,8 @@ def frequency_response(model: Model, frequencies: np.ndarray | Sequence[float], 
     # only the elements the responses need
     needed, at_nodes = _response_elements(model, responses)
     out = {r: np.empty(omega.shape, dtype=complex) for r in responses}
-    for idx, x in iter_states(system, omega, lambda w: system.rhs(w, excite), progress=progress):
+    for idx, x in iter_states(system, omega, lambda w: system.rhs(w, excite), progress=progress,
+                              reuse=True):
         for r in at_nodes:
             state = system.node_state(x, parse_location(r)[0], excite)
             out[r][idx] = node_quantity(state, omega[idx], r)

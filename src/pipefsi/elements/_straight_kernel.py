@@ -51,7 +51,7 @@ def _cosh(x):
 
 
 @_jit
-def _coefficients(s1, s2, h):
+def _coefficients(s1, s2, r1, r2, h):
     """``(a0, a1, d0, d1)`` of ``expm(A h) = a0 I + a1 A + d0 A^2 + d1 A^3``
     for a block whose ``A^2`` has the eigenvalues ``s1, s2``
     (:func:`pipefsi.elements.funcs` ``c0``/``c1`` divided differences and
@@ -64,10 +64,11 @@ def _coefficients(s1, s2, h):
     ``A = s1 h^2``, ``B = s2 h^2``, by its series where ``|A|, |B| <= 4``,
     and as ``(cosh p' sinhc q' - sinhc p' cosh q') h^3 / (2 a b')`` where
     ``A ~ B`` (``b' = +-b``, the sign putting ``a`` and ``b'`` on the same
-    side).
+    side).  ``r1, r2 = sqrt(s1), sqrt(s2)`` (per frequency: the caller
+    takes them once for all lengths).
     """
-    a = np.sqrt(s1) * h
-    b = np.sqrt(s2) * h
+    a = r1 * h
+    b = r2 * h
     p = 0.5 * (a + b)
     q = 0.5 * (a - b)
     cp, sp = _cosh_sinhc(p)
@@ -286,25 +287,28 @@ def straight_stiffness(omega, rho_v, props, lengths, ms, count, logdet, K, ld, J
         CM10 = C10 * M00 + C11 * M10
         CM11 = C10 * M01 + C11 * M11
         as1, as2 = _roots(-w2 * (CM00 + CM11), w2 * w2 * (CM00 * CM11 - CM01 * CM10))
+        # the square roots of every block's eigenvalues, once for all lengths
+        br1, br2, ar1, ar2 = np.sqrt(bs1), np.sqrt(bs2), np.sqrt(as1), np.sqrt(as2)
+        s = -w2 * rhoJ / GJ
+        sr = np.sqrt(s)
         for i in range(lengths.shape[0]):
             m = ms[i]
             h = lengths[i] / 2.0 ** m
-            a0, a1, d0, d1 = _coefficients(bs1, bs2, h)
+            a0, a1, d0, d1 = _coefficients(bs1, bs2, br1, br2, h)
             T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
             K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
             _put2(K, f, i, 0, K11, K12, K21, K22)
             _put2(K, f, i, 16, _flip(K11), _flip(K12), _flip(K21), _flip(K22))
             tot = 2.0 * lb
             neg = 2 * nb_
-            a0, a1, d0, d1 = _coefficients(as1, as2, h)
+            a0, a1, d0, d1 = _coefficients(as1, as2, ar1, ar2, h)
             T11, T12, T22 = _axial_field(a0, a1, d0, d1, Cb, Mb)
             K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
             _put2(K, f, i, 32, K11, K12, K21, K22)
             tot += lb
             neg += nb_
             # torsion (rz | Mz): T = c0(s) I + c1(s) A, A = [[0, 1/GJ], [-w2 rhoJ, 0]]
-            s = -w2 * rhoJ / GJ
-            r1 = np.sqrt(s) * h
+            r1 = sr * h
             a0, sc = _cosh_sinhc(r1)
             a1 = h * sc
             T11, T12, T21, T22 = a0, a1 / GJ, -a1 * w2 * rhoJ, a0

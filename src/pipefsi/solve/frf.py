@@ -53,8 +53,8 @@ def chunk_size(system: NodalSystem, n_rhs: int = 4) -> int:
 
 def iter_states(system: NodalSystem, omega: np.ndarray,
                 rhs: Callable[[np.ndarray], np.ndarray],
-                progress: Callable[[int, int], None] | None = None
-                ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+                progress: Callable[[int, int], None] | None = None, *,
+                reuse: bool = False) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Scaled solutions of ``K x = b`` chunk by chunk.
 
     Each chunk is assembled, factorised and solved frequency by frequency by
@@ -71,6 +71,12 @@ def iter_states(system: NodalSystem, omega: np.ndarray,
         ``rhs(omega_chunk) -> (m, size)`` or ``(m, size, k)`` right-hand sides.
     progress : callable, optional
         ``progress(done, total)`` after each chunk.
+    reuse : bool, optional
+        Yield every chunk's solutions in one buffer, overwritten by the
+        next chunk (from :mod:`pipefsi.solve.buffers`, as the chunks' work
+        arrays always are): for a caller that takes what it needs from
+        each chunk before asking for the next.  False (the default): a new
+        array per chunk.
 
     Yields
     ------
@@ -79,29 +85,42 @@ def iter_states(system: NodalSystem, omega: np.ndarray,
     x : (m, size) or (m, size, k) complex
         Scaled solutions (:meth:`NodalSystem.station_states` converts them).
     """
+    from . import buffers
     from .kernel import LDLWorkspace, solve_chunk
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     n = omega.shape[0]
     plan = system.elimination_plan
-    step = chunk_size(system)
+    step = min(chunk_size(system), max(n, 1))
     work = None
-    for a in range(0, n, step):
-        idx = np.arange(a, min(n, a + step))
-        w = omega[idx]
-        b = np.asarray(rhs(w), dtype=complex)
-        vec = b.ndim == 2
-        b3 = b[:, :, None] if vec else b
-        vals = system.source_values(w)
-        if work is None and plan.ldl is not None:
-            work = LDLWorkspace(plan, vals.shape[1], b3.shape[2])     # for every chunk
-        x, res = solve_chunk(plan, vals, b3, workspace=work)
-        if vec:
-            x = x[:, :, 0]
-        for i in np.flatnonzero(~(res <= _RESIDUAL_TOL)):
-            x[i] = _pivoted_solve(system, w[i], b[i])
-        if progress is not None:
-            progress(int(idx[-1]) + 1, n)
-        yield idx, x
+    vbuf = buffers.take((step, system.n_sources))
+    xbuf = None
+    try:
+        for a in range(0, n, step):
+            idx = np.arange(a, min(n, a + step))
+            w = omega[idx]
+            b = np.asarray(rhs(w), dtype=complex)
+            vec = b.ndim == 2
+            b3 = b[:, :, None] if vec else b
+            vals = system.source_values(w, out=vbuf[:idx.size])
+            if work is None and plan.ldl is not None:
+                work = LDLWorkspace(plan, vals.shape[1], b3.shape[2])     # for every chunk
+            if reuse and xbuf is None:
+                xbuf = buffers.take((step,) + b3.shape[1:])
+            x, res = solve_chunk(plan, vals, b3, workspace=work,
+                                 out=xbuf[:idx.size] if reuse else None)
+            if vec:
+                x = x[:, :, 0]
+            for i in np.flatnonzero(~(res <= _RESIDUAL_TOL)):
+                x[i] = _pivoted_solve(system, w[i], b[i])
+            if progress is not None:
+                progress(int(idx[-1]) + 1, n)
+            yield idx, x
+    finally:
+        buffers.give(vbuf)
+        if xbuf is not None:
+            buffers.give(xbuf)
+        if work is not None:
+            work.release()
 
 
 def _pivoted_solve(system: NodalSystem, w: complex, b: np.ndarray) -> np.ndarray:
@@ -121,7 +140,7 @@ def solve_states(system: NodalSystem, omega: np.ndarray, rhs,
     """All scaled solutions at once, ``(n, size)`` or ``(n, size, k)`` (see :func:`iter_states`)."""
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     out = None
-    for idx, x in iter_states(system, omega, rhs, progress):
+    for idx, x in iter_states(system, omega, rhs, progress, reuse=True):
         if out is None:
             out = np.empty((omega.shape[0],) + x.shape[1:], dtype=complex)
         out[idx] = x

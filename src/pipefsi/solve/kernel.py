@@ -459,24 +459,36 @@ class LDLWorkspace:
             raise ValueError("LDLWorkspace: the plan has no LDL^T part (K is not symmetric)")
         s = plan.ldl
         n = plan.size
+        from . import buffers
         self.plan, self.n_src, self.k = plan, int(n_src), int(k)
 
-        def lanes(m):
-            return np.zeros((2 * m, LANES))
+        def zeros(rows):
+            a = buffers.take((rows, LANES), float)
+            a[...] = 0.0
+            return a
         keep = s.Ai.size if 16 * LANES * s.Ai.size <= KEEP_K_BYTES else 0
-        self.arrays = (lanes(keep), lanes(s.Li.size), lanes(n), lanes(n), lanes(n),
-                       lanes(self.n_src), lanes(n * k), lanes(n * k), lanes(n * k),
-                       np.zeros((n, LANES)))
+        self.arrays = tuple(zeros(2 * m) for m in (keep, s.Li.size, n, n, n, self.n_src,
+                                                   n * k, n * k, n * k)) + (zeros(n),)
         self.nbytes = sum(a.nbytes for a in self.arrays)
 
     def fits(self, plan: EliminationPlan, n_src: int, k: int) -> bool:
         """Whether this workspace serves a solve of ``plan`` with these sizes."""
-        return plan is self.plan and int(n_src) == self.n_src and int(k) == self.k
+        return (self.arrays is not None and plan is self.plan and int(n_src) == self.n_src
+                and int(k) == self.k)
+
+    def release(self) -> None:
+        """Give the arrays back to :mod:`pipefsi.solve.buffers` (the
+        workspace is unusable afterwards)."""
+        from . import buffers
+        if self.arrays is not None:
+            for a in self.arrays:
+                buffers.give(a)
+            self.arrays = None
 
 
 def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
                 logdet: bool = False, pivoting: bool | None = None,
-                workspace: LDLWorkspace | None = None):
+                workspace: LDLWorkspace | None = None, out: np.ndarray | None = None):
     """Assemble, factorise and solve at every frequency of a chunk.
 
     Parameters
@@ -498,6 +510,8 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
     workspace : LDLWorkspace, optional
         The LDL^T path's work arrays, from an earlier chunk of the same
         sweep (made here when not given or when they do not fit).
+    out : (n, size, k) complex, optional
+        Receives the solutions (C-contiguous).
 
     Returns
     -------
@@ -515,14 +529,18 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         pivoting = plan.ldl is None
     if not pivoting and plan.ldl is None:
         raise ValueError("the LDL^T path needs a symmetric plan")
+    if out is not None and (out.shape != b.shape or out.dtype != complex
+                            or not out.flags.c_contiguous):
+        raise ValueError(f"solve_chunk: out must be a C-contiguous complex array of shape "
+                         f"{b.shape}, got {out.dtype} {out.shape}")
     res = np.empty(n)
     ld = np.zeros(n, dtype=complex)
     values = np.ascontiguousarray(values, dtype=complex)
+    x = np.empty((n, size, k), dtype=complex) if out is None else out
     if not pivoting:
         s = plan.ldl
         if workspace is None or not workspace.fits(plan, values.shape[1], k):
             workspace = LDLWorkspace(plan, values.shape[1], k)
-        x = np.empty((n, size, k), dtype=complex)
         solve_all_ldl(values, np.ascontiguousarray(b, dtype=complex), x, s.perm, res, ld,
                       bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li,
                       s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights, *workspace.arrays)
@@ -534,7 +552,6 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
                   plan.off_pj, plan.off_jp, plan.upd_ptr, plan.upd_off, plan.pair_i,
                   plan.pair_j, plan.pair_off, plan.scatter_tgt, plan.scatter_src,
                   plan.scatter_w, k)
-        x = np.empty((n, size, k), dtype=complex)
         x[:, perm, :] = y.reshape(n, size, k)
     # a solution that is not finite is never reported as solved, whatever the
     # compiled residual says (NaN and inf propagate through the sum)

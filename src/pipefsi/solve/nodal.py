@@ -806,20 +806,32 @@ class NodalSystem:
             self._scatter_csr = sp.csr_matrix((data, cols, indptr), shape=self._map_shape)
         return self._scatter_csr
 
-    def source_values(self, omega: np.ndarray, logdet: bool = False):
+    @property
+    def n_sources(self) -> int:
+        """Number of source values per frequency (:meth:`source_values`)."""
+        if getattr(self, "_n_src", None) is None:
+            self._n_src = sum(Ls.size * self._kernels[self._group_keys[g]].nonzeros[0].size
+                              for g, Ls in enumerate(self._lengths)) + self._pt_rows.size
+        return self._n_src
+
+    def source_values(self, omega: np.ndarray, logdet: bool = False,
+                      out: np.ndarray | None = None):
         """The assembly's source values at each frequency, ``(n, n_src)``.
 
         The local end-stiffness nonzeros of every distinct segment (section
         group and length: equal segments are evaluated once), then the point
         terms; :attr:`elimination_plan` scatters them into ``K``.  With
-        ``logdet`` also ``sum log D`` over the segments, ``(n,)``.
+        ``logdet`` also ``sum log D`` over the segments, ``(n,)``.  ``out``
+        (n, :attr:`n_sources`) complex, optional, receives the values.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         n = omega.shape[0]
-        if getattr(self, "_n_src", None) is None:
-            self._n_src = sum(Ls.size * self._kernels[self._group_keys[g]].nonzeros[0].size
-                              for g, Ls in enumerate(self._lengths)) + self._pt_rows.size
-        vals = np.empty((n, self._n_src), dtype=complex)
+        shape = (n, self.n_sources)
+        if out is not None and (out.shape != shape or out.dtype != complex
+                                or not out.flags.c_contiguous):
+            raise ValueError(f"source_values: out must be a C-contiguous complex array of "
+                             f"shape {shape}, got {out.dtype} {out.shape}")
+        vals = np.empty(shape, dtype=complex) if out is None else out
         ld = np.zeros(n, dtype=complex)
         o = 0
         for gi, Ls in enumerate(self._lengths):
