@@ -458,9 +458,9 @@ class NodalSystem:
                 continue
             k = self._kmax[self._line_key(el)]
             hs.append(m.length / max(1, int(math.ceil(k * m.length / MAX_PIECE_KL))))
-        h = float(np.median(hs))
-        EI = float(np.median([abs(m.props.EI) for m in lines]))
-        Af = float(np.median([m.props.Af for m in lines]))
+        h = _median(hs)
+        EI = _median([abs(m.props.EI) for m in lines])
+        Af = _median([float(m.props.Af) for m in lines])
         Fs = EI / h ** 3
         d = np.array([1.0] * 3 + [1.0 / h] * 3 + [Fs] * 3 + [Fs * h] * 3 + [Fs / Af, Af])
         self.scale = d
@@ -596,8 +596,8 @@ class NodalSystem:
             self._seg_len_idx[idx] = inv
         pairs = set()
         for sg in self._segments:
-            bl = {int(self.block_of[d]) for d in sg.dofs if d >= 0}
-            pairs |= {(i, j) for i in bl for j in bl}
+            bl = set(self.block_of[sg.dofs[sg.dofs >= 0]].tolist())
+            pairs.update((i, j) for i in bl for j in bl)
         self._pairs = pairs
 
     def _build_points(self) -> None:
@@ -626,10 +626,11 @@ class NodalSystem:
             if nd.total_mass:
                 for i in range(3):
                     add(dofs[i], dofs[i], 0.0, 0.0, -nd.total_mass)
-            for i in range(3):
-                for j in range(3):
-                    if nd.inertia[i, j]:
-                        add(dofs[3 + i], dofs[3 + j], 0.0, 0.0, -nd.inertia[i, j])
+            if np.any(nd.inertia):
+                for i in range(3):
+                    for j in range(3):
+                        if nd.inertia[i, j]:
+                            add(dofs[3 + i], dofs[3 + j], 0.0, 0.0, -nd.inertia[i, j])
             if nd.name in self.acc_dof:
                 acc, za = nd.accumulator, self.acc_dof[nd.name]
                 sym(dofs[6], za, -1.0)
@@ -656,8 +657,7 @@ class NodalSystem:
             s = self.unknown_scale
             coef = coef * (s[rows] * s[cols] / self.force_scale)[:, None]
         self._pt_rows, self._pt_cols, self._pt_coef = rows, cols, coef
-        for r, c in zip(rows, cols):
-            self._pairs.add((int(self.block_of[r]), int(self.block_of[c])))
+        self._pairs.update(zip(self.block_of[rows].tolist(), self.block_of[cols].tolist()))
 
     # ------------------------------------------------------- evaluation
     def segment_stiffness(self, group: int, omega: np.ndarray, lengths: np.ndarray, *,
@@ -792,7 +792,9 @@ class NodalSystem:
         first = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]])) if key.size \
             else np.zeros(0, dtype=np.int64)
         data = np.add.reduceat(val[order], first) if key.size else np.zeros(0)
-        rows, cols = np.divmod(key[first], max(n_src, 1))
+        kf = key[first]
+        rows = kf // max(n_src, 1)
+        cols = kf - rows * max(n_src, 1)
         self._map = (rows, cols, data)
         self._map_shape = (self._flat_size, n_src)
         self._scatter_csr = None
@@ -1399,6 +1401,16 @@ def _distinct_lengths(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             reps.append(L)
         inv[i] = len(reps) - 1
     return np.array(reps), inv
+
+
+def _median(values) -> float:
+    """The median of a short list of floats, as ``numpy.median`` gives it (the
+    mean of the two middle values for an even count) without its overhead."""
+    v = sorted(values)
+    n = len(v)
+    if n == 0:
+        return math.nan
+    return float(v[n // 2]) if n % 2 else float((v[n // 2 - 1] + v[n // 2]) / 2.0)
 
 
 def _elimination_order(n_blocks: int, pairs: set) -> list[int]:
