@@ -594,11 +594,27 @@ class NodalSystem:
             u, inv = _distinct_lengths(np.array([self._segments[i].length for i in idx]))
             self._lengths.append(u)
             self._seg_len_idx[idx] = inv
-        pairs = set()
-        for sg in self._segments:
-            bl = set(self.block_of[sg.dofs[sg.dofs >= 0]].tolist())
+        self._pairs = self._segment_pairs()
+
+    def _segment_pairs(self) -> set:
+        """Block pairs ``(i, j)`` that the segments couple: every pair of
+        blocks among each segment's unknowns.  A segment's unknowns lie in
+        at most two blocks (those of its two end points), found as the
+        smallest and largest block of its unknowns; a segment with more is
+        taken apart on its own."""
+        if not self._segments:
+            return set()
+        D = np.array([sg.dofs for sg in self._segments])
+        B = np.where(D >= 0, self.block_of[np.maximum(D, 0)], -1)
+        lo = np.where(B >= 0, B, np.iinfo(B.dtype).max).min(axis=1)
+        hi = B.max(axis=1)
+        two = np.all((B < 0) | (B == lo[:, None]) | (B == hi[:, None]), axis=1) & (hi >= 0)
+        lo, hi = lo[two].tolist(), hi[two].tolist()
+        pairs = set(zip(lo, lo)) | set(zip(lo, hi)) | set(zip(hi, lo)) | set(zip(hi, hi))
+        for k in np.flatnonzero(~two):
+            bl = set(B[k][B[k] >= 0].tolist())
             pairs.update((i, j) for i in bl for j in bl)
-        self._pairs = pairs
+        return pairs
 
     def _build_points(self) -> None:
         """Constant and polynomial entries ``c0 + c1 omega + c2 omega^2`` (scaled):
