@@ -645,6 +645,9 @@ def test_a_solve_that_would_not_fit_in_memory_is_refused(monkeypatch, tmp_path, 
     assert analysis.memory_estimate(system, 30) > est
     model = _bar(OIL, a=CLAMP)
     monkeypatch.setattr(analysis, "available_memory", lambda: 1000)
+    # a solve this small is not checked at all on a real machine (its need is
+    # below _MEMORY_CHECK_BYTES): the check is forced here
+    monkeypatch.setattr(analysis, "_MEMORY_CHECK_BYTES", 0)
     with pytest.raises(pf.MemoryEstimateError, match=r"GiB.*available.*reduce the model"):
         pf.natural_frequencies(model, f_max=300.0)
     with pytest.raises(pf.MemoryEstimateError, match="frequency response"):

@@ -304,8 +304,15 @@ def available_memory() -> int | None:
     return avail
 
 
+#: a solve that needs at most this [bytes] is not checked against the
+#: memory available (reading it costs more than such a solve's set-up)
+_MEMORY_CHECK_BYTES = 16 * 2 ** 20
+
+
 def check_memory(system: NodalSystem, n_vectors: int = 1, what: str = "the solve") -> None:
     """Refuse a solve whose :func:`memory_estimate` exceeds 90 % of :func:`available_memory`.
+
+    One that needs at most :data:`_MEMORY_CHECK_BYTES` is always allowed.
 
     Parameters
     ----------
@@ -320,10 +327,12 @@ def check_memory(system: NodalSystem, n_vectors: int = 1, what: str = "the solve
     MemoryEstimateError
         With the estimate, the memory available and how to reduce it.
     """
+    need = memory_estimate(system, n_vectors)
+    if need <= _MEMORY_CHECK_BYTES:
+        return
     avail = available_memory()
     if avail is None:
         return
-    need = memory_estimate(system, n_vectors)
     if need > 0.9 * avail:
         gib = 2.0 ** 30
         raise MemoryEstimateError(

@@ -378,6 +378,7 @@ class Model:
         self._validate()
         self._velocities = self._balanced_velocities()
         self._frames: dict[str, np.ndarray] = {}       # a straight element's frame, once
+        self._lengths: dict[str, float] = {}           # each element's length, once
 
     # ------------------------------------------------------------------ access
     @property
@@ -468,11 +469,15 @@ class Model:
         -------
         float
         """
+        L = self._lengths.get(element)
+        if L is not None:
+            return L
         el = self.element(element)
         chord = math.dist(self.node(el.end).position, self.node(el.start).position)
         if isinstance(el, Bend):
             R = self.radius(element)
-            return R * 2.0 * math.asin(min(1.0, chord / (2.0 * R)))
+            chord = R * 2.0 * math.asin(min(1.0, chord / (2.0 * R)))
+        self._lengths[element] = chord
         return chord
 
     def axis(self, element: str) -> np.ndarray:

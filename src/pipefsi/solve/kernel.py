@@ -462,14 +462,14 @@ class LDLWorkspace:
         from . import buffers
         self.plan, self.n_src, self.k = plan, int(n_src), int(k)
 
-        def zeros(rows):
-            a = buffers.take((rows, LANES), float)
-            a[...] = 0.0
-            return a
         keep = s.Ai.size if 16 * LANES * s.Ai.size <= KEEP_K_BYTES else 0
-        self.arrays = tuple(zeros(2 * m) for m in (keep, s.Li.size, n, n, n, self.n_src,
-                                                   n * k, n * k, n * k)) + (zeros(n),)
-        self.nbytes = sum(a.nbytes for a in self.arrays)
+        rows = [2 * m for m in (keep, s.Li.size, n, n, n, self.n_src, n * k, n * k, n * k)] + [n]
+        # one zeroed buffer, cut into the arrays
+        self._buffer = buffers.take((sum(rows), LANES), float)
+        self._buffer[...] = 0.0
+        ends = np.cumsum([0] + rows)
+        self.arrays = tuple(self._buffer[a:b] for a, b in zip(ends[:-1], ends[1:]))
+        self.nbytes = self._buffer.nbytes
 
     def fits(self, plan: EliminationPlan, n_src: int, k: int) -> bool:
         """Whether this workspace serves a solve of ``plan`` with these sizes."""
@@ -481,9 +481,9 @@ class LDLWorkspace:
         workspace is unusable afterwards)."""
         from . import buffers
         if self.arrays is not None:
-            for a in self.arrays:
-                buffers.give(a)
             self.arrays = None
+            buffers.give(self._buffer)
+            self._buffer = None
 
 
 def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,

@@ -57,7 +57,7 @@ from ..elements.point import Orifice
 from ..elements.stiffness import MAX_PIECE_KL, negative_count
 from ..elements.straight import LineProperties, line_properties
 from ..errors import ModelError
-from ..model import Model, Pipe
+from ..model import Bend, Model, Pipe
 from ..state import (END_DISPLACEMENTS, END_FORCE_SIGN, END_FORCES, FORCE_DOFS, N_END, N_STATE,
                      NODE_DOFS, P, ZETA, end_rotation, state_rotation)
 
@@ -566,7 +566,11 @@ class NodalSystem:
             key = self._line_key(el)
             pts = self.points[el.name]
             outlet = model.outlet_end(el.name)
-            frames = model.frame(el.name, np.array([p[0] for p in pts]))
+            if not isinstance(el, Bend):                # one frame along a straight line
+                E = end_rotation(model.frame(el.name))
+                ends = [E] * len(pts)
+            else:
+                ends = [end_rotation(F) for F in model.frame(el.name, np.array([p[0] for p in pts]))]
             for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
                 # the segment at a free outlet has its own kernel (docs/flow.md#ends)
                 at = outlet if outlet is not None and j == (len(pts) - 2 if outlet == 1 else 0) \
@@ -577,8 +581,8 @@ class NodalSystem:
                 gi = self._group_keys.index(gkey)
                 # each end in the element's frame at that end (they differ along a bend)
                 Q2 = np.zeros((2 * N_END, 2 * N_END))
-                Q2[:N_END, :N_END] = end_rotation(frames[j])
-                Q2[N_END:, N_END:] = end_rotation(frames[j + 1])
+                Q2[:N_END, :N_END] = ends[j]
+                Q2[N_END:, N_END:] = ends[j + 1]
                 rk = Q2.tobytes()
                 if rk not in rots:
                     rots[rk] = len(self._rot)
