@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -261,11 +261,21 @@ def elimination_plan(block_unknowns, pairs: dict, order, scatter, *,
                               sum(v[2] for v in _PLANS.values()) > PLAN_CACHE_BYTES):
                 _PLANS.popitem(last=False)
     template, widx = hit[:2]
-    plan = replace(template, scatter_w=np.asarray(w, dtype=complex))
-    if template.ldl is not None:
-        plan = replace(plan, ldl=replace(template.ldl, weights=np.ascontiguousarray(
-            np.real(w)[widx], dtype=float)))
-    return plan
+    ldl = template.ldl
+    if ldl is not None:
+        ldl = _with(ldl, weights=np.ascontiguousarray(np.real(w)[widx], dtype=float))
+    return _with(template, scatter_w=np.asarray(w, dtype=complex), ldl=ldl)
+
+
+def _with(obj, **changes):
+    """A copy of a frozen plan with some fields replaced (what
+    ``dataclasses.replace`` gives, without re-running ``__init__`` over its
+    two dozen fields: the plans have no ``__post_init__``)."""
+    import copy
+    new = copy.copy(obj)
+    for k, v in changes.items():
+        object.__setattr__(new, k, v)
+    return new
 
 
 def _symbolic_plan(block_unknowns, pairs: dict, order, tgt, src, symmetric: bool, ldl: bool):
