@@ -684,3 +684,15 @@ def test_iter_states_reuse_gives_the_same_solutions():
         assert np.array_equal(i1, i2) and np.array_equal(x1, x2)
     ref = frf.solve_states(sysm, w, rhs)
     assert np.array_equal(np.concatenate([x for _, x in kept]), ref)
+
+
+def test_end_rotation_is_the_state_rotation_at_the_end_rows():
+    """The segments take each end's rotation from the element's 14-state
+    rotation at the rows of u, theta and zeta: equal to end_rotation."""
+    from pipefsi.solve.nodal import _END_ROWS
+    from pipefsi.state import end_rotation, state_rotation
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        R = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+        Q = state_rotation(R)
+        assert np.array_equal(Q[_END_ROWS[:, None], _END_ROWS[None, :]], end_rotation(R))

@@ -567,15 +567,15 @@ class Model:
         (3, 3) or s.shape + (3, 3) ndarray
             Columns ``ex, ey, ez`` in the global frame, ``ez`` the tangent.
         """
-        from .elements.bend import ry_rotation
-        from .state import frame_rotation
         el = self.element(element)
         s = np.asarray(s, dtype=float)
         if not isinstance(el, Bend):
             R0 = self._frames.get(element)
             if R0 is None:
+                from .state import frame_rotation
                 R0 = self._frames[element] = frame_rotation(self.axis(element))
             return R0.copy() if s.ndim == 0 else np.broadcast_to(R0, s.shape + (3, 3)).copy()
+        from .elements.bend import ry_rotation
         c = np.array(el.center)
         a = self.position(el.start) - c
         b = self.position(el.end) - c

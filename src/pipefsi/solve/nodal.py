@@ -567,8 +567,8 @@ class NodalSystem:
             pts = self.points[el.name]
             outlet = model.outlet_end(el.name)
             if not isinstance(el, Bend):                # one frame along a straight line
-                E = end_rotation(model.frame(el.name))
-                ends = [E] * len(pts)
+                Q = self.meshes[el.name].Q                  # blockdiag(R, R, R, R, 1, 1)
+                ends = [Q[_END_ROWS[:, None], _END_ROWS[None, :]]] * len(pts)
             else:
                 ends = [end_rotation(F) for F in model.frame(el.name, np.array([p[0] for p in pts]))]
             for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
@@ -638,15 +638,15 @@ class NodalSystem:
             add(c, r, v)
         for nd in model.nodes:
             dofs = self.node_dofs[nd.name]
-            for i, dof in enumerate(NODE_DOFS):
-                k = nd.springs.get(dof, 0.0)
-                c = nd.dampers.get(dof, 0.0)
-                if dof in nd.springs or dof in nd.dampers:   # pattern independent of values
-                    add(dofs[i], dofs[i], k, 1j * c)
+            if nd.springs or nd.dampers:
+                for i, dof in enumerate(NODE_DOFS):
+                    if dof in nd.springs or dof in nd.dampers:   # pattern independent of values
+                        add(dofs[i], dofs[i], nd.springs.get(dof, 0.0),
+                            1j * nd.dampers.get(dof, 0.0))
             if nd.total_mass:
                 for i in range(3):
                     add(dofs[i], dofs[i], 0.0, 0.0, -nd.total_mass)
-            if np.any(nd.inertia):
+            if nd.inertia.any():
                 for i in range(3):
                     for j in range(3):
                         if nd.inertia[i, j]:
@@ -1421,6 +1421,11 @@ def _distinct_lengths(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             reps.append(L)
         inv[i] = len(reps) - 1
     return np.array(reps), inv
+
+
+#: rows of the 14-state that an end's displacements take (u, theta, zeta):
+#: ``end_rotation(R)`` is ``state_rotation(R)`` at these rows and columns
+_END_ROWS = np.array([0, 1, 2, 3, 4, 5, ZETA])
 
 
 def _median(values) -> float:
