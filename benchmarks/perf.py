@@ -181,6 +181,11 @@ def warm_up() -> None:
 
 #: alternating rounds of the measurements whose ratio is a target
 PAIRED_ROUNDS = 5
+#: a ratio target is not judged where its section's reference workload took
+#: more than this times the run's quietest one: a loaded machine slowed the
+#: two sides of the ratio differently (the naive TMM, thousands of small
+#: NumPy calls, lost 60 % where pipefsi lost 4 %, in one run)
+LOADED_RATIO = 1.15
 
 
 def cold_frf_time(model, nfreq: int, excite: str, respond) -> float:
@@ -904,6 +909,16 @@ class Report:
                              build=r["build"]))
         return sorted(rows, key=lambda x: x["elements"])
 
+    def loaded(self, R) -> str:
+        """Why a ratio measured beside the reference time ``R`` is not judged
+        (the machine was loaded then: :data:`LOADED_RATIO`), or ``""``."""
+        quiet = min((r for _, r in self.b.refs), default=None)
+        if R is None or quiet is None or R <= LOADED_RATIO * quiet:
+            return ""
+        return (f"NOT JUDGED: the machine was loaded in this section (reference workload "
+                f"{R / REF_BATCH * 1e6:.3g} µs per matrix against the run's quietest "
+                f"{quiet / REF_BATCH * 1e6:.3g} µs, over {LOADED_RATIO:g}×); re-run. ")
+
     def targets(self) -> list[dict]:
         T = []
 
@@ -935,9 +950,10 @@ class Report:
                 cold = (f"; with the cache of symbolic plans emptied before each call "
                         f"(a pattern not solved before): {row['cold'] * 1e3:.3g} ms, "
                         f"{row['tmm'] / row['cold']:.0f}×" if row.get("cold") else "")
+                why = self.loaded(row.get("ref"))
                 add("forced response vs the naive TMM per frequency, 10-element chain",
-                    "≥ 100×", x, "×", x >= 100,
-                    note=f"TMM {row['tmm'] * 1e3:.3g} ms, pipefsi {row['pipefsi'] * 1e3:.3g} ms "
+                    "≥ 100×", x, "×", x >= 100 and not why,
+                    note=why + f"TMM {row['tmm'] * 1e3:.3g} ms, pipefsi {row['pipefsi'] * 1e3:.3g} ms "
                          "per frequency, set-up included (the plan cache warm, as in any "
                          "study: sec. 3), 1000 frequencies (same process, back to back)"
                          + cold + marg)
@@ -962,9 +978,10 @@ class Report:
         if a and b:
             how = (f"best of {pr['rounds']} alternating rounds of {pr['nfreq']} frequencies"
                    if pr else "the throughput runs of sec. 3")
+            why = self.loaded(pr.get("ref")) if pr else ""
             add("loops as fast as trees (µs per element-frequency, loops / tree, ~100 el.)",
-                "≤ 1.25", a / b, "", a / b <= 1.25,
-                note=f"loops {a * 1e6:.3g} µs, tree {b * 1e6:.3g} µs, {how} (criterion of "
+                "≤ 1.25", a / b, "", a / b <= 1.25 and not why,
+                note=why + f"loops {a * 1e6:.3g} µs, tree {b * 1e6:.3g} µs, {how} (criterion of "
                      "this benchmark: within 25 %)")
         lin = self.linearity()
         if len(lin) >= 2:
@@ -1075,6 +1092,10 @@ class Report:
             L.append(f"| previous solver, {what} | child | {r * 1e3:.1f} | "
                      f"{r / REF_BATCH * 1e6:.1f} |")
         L.append("\n## Targets of the issue\n")
+        L.append(f"A ratio target (the naive TMM, loops against trees) is not judged, and "
+                 f"not counted as met, where the reference workload of its section took more "
+                 f"than {LOADED_RATIO:g} times the run's quietest: a loaded machine slows the "
+                 f"two sides of a ratio differently (`LOADED_RATIO` in `benchmarks/perf.py`).\n")
         L.append(self.targets_markdown())
         if self.b.failures:
             L.append("Failures in this run:\n")
