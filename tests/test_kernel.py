@@ -414,16 +414,6 @@ def test_rotation_candidates_equal_the_meshgrid_construction():
         assert np.array_equal(got, np.concatenate(ref))
 
 
-@pytest.mark.parametrize("name", ["chain", "loops"])
-def test_transposed_flat_storage_is_the_transpose(name):
-    """The map behind NodalSystem.symmetric: the flat storage permuted by it
-    is K^T, assembled independently by scipy."""
-    sysm, w, _ = _setup(name, nf=1)
-    flat = sysm._flat(w)[:, 0]
-    Kt = sysm.to_sparse(flat[sysm._transposed_flat()][None])[0].toarray()
-    assert np.array_equal(Kt, sysm.matrix(w[0]).toarray().T)
-
-
 @pytest.mark.parametrize("path", sorted(PATHS))
 def test_non_finite_input_is_never_reported_solved(path):
     """A NaN or inf in the source values or the right-hand side of one

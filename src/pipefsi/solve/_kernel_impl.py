@@ -610,31 +610,6 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
     z = vzero()
     rv[:, :] = bv
     for i in range(n):
-        if k == 1:
-            # r_i in registers through row i (its other terms come from the
-            # rows before, by symmetry): the same operations in the same order
-            ar, ai = cload(rv, i)
-            xr, xi = cload(xc, i)
-            for q in range(Ap[i], Ap[i + 1]):
-                j = Ai[q]
-                if stored:
-                    kr, km = cload(Kc, q)
-                else:
-                    kr = z
-                    km = z
-                    for t in range(qptr[q], qptr[q + 1]):
-                        wt = w[t]
-                        sr, si = cload(Vc, src[t])
-                        kr = kr + wt * sr
-                        km = km + wt * si
-                ur, ui = cload(xc, j)
-                ar = ar - (kr * ur - km * ui)
-                ai = ai - (kr * ui + km * ur)
-                if j != i:
-                    cr, ci = cload(rv, j)
-                    cstore(rv, j, cr - (kr * xr - km * xi), ci - (kr * xi + km * xr))
-            cstore(rv, i, ar, ai)
-            continue
         for q in range(Ap[i], Ap[i + 1]):
             j = Ai[q]
             if stored:

@@ -932,22 +932,6 @@ class NodalSystem:
         np.add.at(acc[1], inv[r.size:], coef)
         return bool(np.abs(acc[0] - acc[1]).max() <= 1e-13 * np.abs(coef).max())
 
-    def _transposed_flat(self) -> np.ndarray:
-        """For each position of the flat block storage, the position of the
-        transposed entry (block ``(j, i)``, entry ``(c, r)``); the block
-        pattern is symmetric."""
-        bs = np.array([u.size for u in self.block_unknowns], dtype=np.int64)
-        pi, pj = (np.array([p[k] for p in self._pair_list], dtype=np.int64) for k in (0, 1))
-        off = np.array([self._pair_off[p] for p in self._pair_list], dtype=np.int64)
-        off_t = np.array([self._pair_off[(j, i)] for i, j in self._pair_list], dtype=np.int64)
-        bi, bj = bs[pi], bs[pj]
-        sizes = bi * bj
-        k = _ragged_arange(sizes)
-        r, c = np.divmod(k, np.repeat(bj, sizes))
-        out = np.empty(k.size, dtype=np.int64)
-        out[np.repeat(off, sizes) + k] = np.repeat(off_t, sizes) + c * np.repeat(bi, sizes) + r
-        return out
-
     def _flat(self, omega: np.ndarray, count: bool = False, logdet: bool = False):
         """The flat block storage of the scaled ``K``, ``(flat, n)`` (frequencies last:
         the sparse map then runs over contiguous rows), and ``sum log D``, counts."""
