@@ -304,6 +304,38 @@ def test_compiled_end_stiffness_equals_numpy_closed_forms():
         assert np.array_equal(K_only, new[0]) and not np.any(ld0)
 
 
+def _lane_field_blocks():
+    """A compiled wrapper of the kernel's lane helpers for scalar arguments:
+    every lane the same value, lane 0 returned (``(3, 4)`` complex: the
+    blocks ``T11, T12, T22`` of one piece)."""
+    import numba as nb
+
+    from pipefsi.elements import _straight_kernel as sk
+    from pipefsi.solve._simd import vlane, vsplat
+
+    @nb.njit
+    def lanes(z):
+        return vsplat(z.real), vsplat(z.imag)
+
+    @nb.njit
+    def run(bending, sigma, pi, h, coef, out):
+        s1, s2 = sk._roots(lanes(sigma), lanes(pi))
+        a0, a1, d0, d1 = sk._coefficients(s1, s2, sk._sqrt(s1), sk._sqrt(s2), h)
+        if bending:
+            T = sk._bending_field(a0, a1, d0, d1, lanes(coef[0]), lanes(coef[1]),
+                                  lanes(coef[2]), lanes(coef[3]))
+        else:
+            Cb = (lanes(coef[0]), lanes(coef[1]), lanes(coef[2]), lanes(coef[3]))
+            Mb = (lanes(coef[4]), lanes(coef[5]), lanes(coef[6]), lanes(coef[7]))
+            T = sk._axial_field(a0, a1, d0, d1, Cb, Mb)
+        for b in range(3):
+            for i in range(4):
+                out[b, i] = complex(vlane(T[b][i][0], 0), vlane(T[b][i][1], 0))
+        return abs(complex(vlane(s1[0], 0), vlane(s1[1], 0))), \
+            abs(complex(vlane(s2[0], 0), vlane(s2[1], 0)))
+    return run
+
+
 @pytest.mark.parametrize("block", ["bending", "axial"])
 def test_field_blocks_equal_scipy_expm(block):
     """The compiled kernel's closed forms of one piece's field matrix
@@ -312,10 +344,9 @@ def test_field_blocks_equal_scipy_expm(block):
     scaling and squaring), for damped and undamped coefficients at
     |lambda| h up to ~3 (the pieces' range)."""
     from scipy.linalg import expm
-
-    from pipefsi.elements._straight_kernel import (_axial_field, _bending_field,
-                                                   _coefficients, _roots)
+    run = _lane_field_blocks()
     rng = np.random.default_rng(5)
+    out = np.zeros((3, 4), dtype=complex)
     for _ in range(40):
         eta = rng.choice([0.0, 0.05])
         z = lambda x: x * (1 + 1j * eta * rng.uniform(0.5, 1.5))         # noqa: E731
@@ -324,21 +355,21 @@ def test_field_blocks_equal_scipy_expm(block):
             c, e, mu, rho = z(1 / 2e6), z(1 / 400.0), w2 * 1.2, w2 * 1e-5
             A = np.array([[0, 1, c, 0], [0, 0, 0, e], [-mu, 0, 0, 0], [0, -rho, -1, 0]],
                          dtype=complex)
-            s1, s2 = _roots(-(rho * e + mu * c), -(mu * e) * (1.0 - rho * c))
+            sigma, pi = -(rho * e + mu * c), -(mu * e) * (1.0 - rho * c)
+            coef = np.array([c, e, mu, rho], dtype=complex)
         else:
             C = np.array([[z(1e-7), -z(2e-5)], [z(1e-5), -z(3e-13)]])
             M = w2 * np.array([[-0.9, -0.7], [-0.7, -2e3]], dtype=complex)
             A = np.block([[np.zeros((2, 2)), C], [M, np.zeros((2, 2))]])
             CM = C @ M
-            s1, s2 = _roots(np.trace(CM), np.linalg.det(CM))
-        h = rng.uniform(0.02, 1.0) * 3.0 / max(abs(s1), abs(s2)) ** 0.5
-        a0, a1, d0, d1 = _coefficients(s1, s2, np.sqrt(s1), np.sqrt(s2), h)
-        if block == "bending":
-            T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
-        else:
-            T11, T12, T22 = _axial_field(a0, a1, d0, d1, tuple(C.ravel()), tuple(M.ravel()))
+            sigma, pi = np.trace(CM), np.linalg.det(CM)
+            coef = np.concatenate([C.ravel(), M.ravel()]).astype(complex)
+        # the piece length: |lambda| h = 3 * uniform(0.02, 1) for the larger root
+        a1, a2 = run(block == "bending", complex(sigma), complex(pi), 1.0, coef, out)
+        h = rng.uniform(0.02, 1.0) * 3.0 / max(a1, a2) ** 0.5
+        run(block == "bending", complex(sigma), complex(pi), h, coef, out)
         ref = expm(A * h)
-        got = {"11": T11, "12": T12, "22": T22}
+        got = {"11": out[0], "12": out[1], "22": out[2]}
         for name, (r, cc) in {"11": (0, 0), "12": (0, 2), "22": (2, 2)}.items():
             blk = ref[r:r + 2, cc:cc + 2]
             # entries of very different sizes (units): each compared with
@@ -346,6 +377,33 @@ def test_field_blocks_equal_scipy_expm(block):
             # of the rounding in the Cayley-Hamilton sum: 1e-11
             scale = np.abs(ref[r:r + 2]).max(axis=1, keepdims=True)
             assert np.all(np.abs(np.reshape(got[name], (2, 2)) - blk) <= 1e-11 * scale), name
+
+
+def test_straight_kernel_lanes_are_independent():
+    """The compiled end stiffness takes eight frequencies per SIMD value; a
+    frequency's result must not depend on its lane nor on its neighbours
+    (each lane takes its own side of every branch: the series of small
+    arguments, the guarded reciprocals, the A ~ B forms), so every
+    frequency evaluated alone (all lanes the same) equals, bit for bit, the
+    same frequency in a mixed group: zero, tiny, low, high and complex
+    frequencies side by side, with the clamped counts and log D."""
+    from pipefsi.elements.straight import end_stiffness_nonzeros, line_properties, max_wavenumber
+    fluid, sections = _sections()
+    w = 2 * np.pi * np.array([0.0, 1e-4, 0.3, 2.0, 40.0, 333.0, 1000.0, 2500.0, 5.0 + 1j,
+                              700.0 * (1 - 0.2j), 1e-3 + 1e-3j, 90.0])
+    L = np.array([1e-3, 0.3, 4.0])
+    for sec in sections:
+        p = line_properties(sec, fluid)
+        kmax = float(max_wavenumber(p, np.array([abs(w).max() + 0j]))[0])
+        together = end_stiffness_nonzeros(p, w, L, kmax, count=True)
+        for i in range(w.size):
+            alone = end_stiffness_nonzeros(p, w[i:i + 1], L, kmax, count=True)
+            for a, b in zip(alone, together):
+                assert np.array_equal(a[0], b[i], equal_nan=True), (sec, w[i])
+        # and shifted by three lanes
+        shifted = end_stiffness_nonzeros(p, np.concatenate([w[:3], w]), L, kmax, count=True)
+        for a, b in zip(shifted, together):
+            assert np.array_equal(a[3:], b, equal_nan=True)
 
 
 def test_element_mesh_kind_is_a_deprecated_alias_of_form():
@@ -432,16 +490,19 @@ def test_non_finite_input_is_never_reported_solved(path):
 
 
 def test_simd_hash_pins_the_kernel_cache():
-    """numba keys _kernel_impl's cache on that file only: its recorded hash
+    """numba keys each compiled module's cache (the LDL^T kernels, the
+    straight element's kernel) on that file only: their recorded hash
     of _simd.py must be updated (changing the file, so that its cache is
     rebuilt) whenever the vector intrinsics change."""
     import hashlib
 
+    import pipefsi.elements._straight_kernel as straight
     import pipefsi.solve._kernel_impl as impl
     src = Path(impl.__file__).with_name("_simd.py").read_text(encoding="utf-8")
     digest = hashlib.sha256(src.replace("\r\n", "\n").encode("utf-8")).hexdigest()
-    assert impl.SIMD_SOURCE_SHA256 == digest, (
-        "_simd.py changed: set SIMD_SOURCE_SHA256 in _kernel_impl.py to " + digest)
+    for mod in (impl, straight):
+        assert mod.SIMD_SOURCE_SHA256 == digest, (
+            f"_simd.py changed: set SIMD_SOURCE_SHA256 in {mod.__name__} to {digest}")
 
 
 def test_chunk_shapes_are_checked():

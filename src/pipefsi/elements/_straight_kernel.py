@@ -2,10 +2,22 @@
 
 The same closed forms as :func:`pipefsi.elements.straight.field_blocks`,
 :mod:`pipefsi.elements.funcs` and the 2x2 halving of
-:func:`pipefsi.elements.stiffness.block_segment_stiffness`, one frequency and
-length at a time, so that a call costs microseconds instead of the
-few milliseconds of the ~600 NumPy operations of the vectorised version
-(which stays the reference: equal to rounding, tested).
+:func:`pipefsi.elements.stiffness.block_segment_stiffness` (which stay the
+reference: equal to rounding, tested), evaluated for eight frequencies at a
+time: each complex quantity is a pair ``(re, im)`` of eight-lane SIMD values
+(:mod:`pipefsi.solve._simd`), one lane per frequency.
+
+Every lane is computed with the operations, in the order, of numba's scalar
+complex arithmetic (CPython's product and quotient, IEEE rounding with no
+fused multiply-add): a lane equals the frequency-by-frequency scalar
+evaluation bit for bit, and the lanes are only faster (4-6x on the
+benchmark's chains).  Where the scalar evaluation branches (a series for
+small arguments, the guards of a zero divisor), both sides are evaluated
+where some lane needs them and each lane takes its own; the comparisons of
+moduli are made on squared moduli (the same decision but at a rounding of
+the threshold, where the two sides agree to rounding).  The complex
+exponentials, square roots and logarithms are taken lane by lane by numba's
+scalar functions.
 """
 
 from __future__ import annotations
@@ -15,39 +27,161 @@ import math
 import numba as nb
 import numpy as np
 
+from ..solve._simd import (WIDTH, vabs, vhmax, vlane, vsel_ge, vsel_le, vsel_lt, vsel_ne,
+                           vset, vsplat, vzero, xadd, xdiv, xmul, xneg, xsub)
+
 _jit = nb.njit(cache=True, error_model="numpy", nogil=True)
+
+#: SHA-256 of ``solve/_simd.py``: numba keys this module's cache on this
+#: file only, so a change to the vector intrinsics must change this file too
+#: (tests/test_kernel.py checks the hash)
+SIMD_SOURCE_SHA256 = "207e914217a7a075908afd0c826397237b8ff29e7837c4fbf161009e0d4b2427"
 
 _SINHC = np.array([1.0 / math.factorial(2 * k + 1) for k in range(6)])
 _FACT = np.array([1.0 / math.factorial(2 * k + 1) for k in range(16)])
 _N_SERIES = 14
 
 
+# ---------------------------------------------------------------- complex lanes
+# A complex lane value is a tuple (re, im) of vec8.  Each operation repeats
+# numba's scalar one (a float operand is a complex with a +0 imaginary part,
+# as numba converts it).
+
+@_jit
+def _real(x):
+    """The float ``x`` in every lane, as a complex (``+0`` imaginary part)."""
+    return vsplat(x), vzero()
+
+
+@_jit
+def _add(a, b):
+    return xadd(a[0], b[0]), xadd(a[1], b[1])
+
+
+@_jit
+def _sub(a, b):
+    return xsub(a[0], b[0]), xsub(a[1], b[1])
+
+
+@_jit
+def _neg(a):
+    return xneg(a[0]), xneg(a[1])
+
+
+@_jit
+def _mul(a, b):
+    """CPython's product ``(ac - bd) + (ad + bc) j``."""
+    return (xsub(xmul(a[0], b[0]), xmul(a[1], b[1])),
+            xadd(xmul(a[0], b[1]), xmul(a[1], b[0])))
+
+
+@_jit
+def _div(a, b):
+    """CPython's quotient (Smith's algorithm), the two branches as one: with
+    ``(P, Q)`` = ``(b.re, b.im)`` where ``|b.re| >= |b.im|``, else swapped
+    (and ``a`` likewise), ``ratio = Q / P``, ``denom = P + Q ratio`` and the
+    same sums and differences as each branch (IEEE sums and products
+    commute)."""
+    first = vsel_ge(vabs(b[0]), vabs(b[1]), vsplat(1.0), vsplat(-1.0))
+    one = vsplat(1.0)
+    P = vsel_ge(first, one, b[0], b[1])
+    Q = vsel_ge(first, one, b[1], b[0])
+    X = vsel_ge(first, one, a[0], a[1])
+    Y = vsel_ge(first, one, a[1], a[0])
+    ratio = xdiv(Q, P)
+    denom = xadd(P, xmul(Q, ratio))
+    xr = xmul(X, ratio)
+    return (xdiv(xadd(X, xmul(Y, ratio)), denom),
+            xdiv(vsel_ge(first, one, xsub(Y, xr), xsub(xr, Y)), denom))
+
+
+@_jit
+def _where_nonzero(z, a, b):
+    """Lane-wise ``a if z != 0 else b`` (complex ``z``; NaN counts as nonzero)."""
+    zero = vzero()
+    return (vsel_ne(z[0], zero, a[0], vsel_ne(z[1], zero, a[0], b[0])),
+            vsel_ne(z[0], zero, a[1], vsel_ne(z[1], zero, a[1], b[1])))
+
+
+@_jit
+def _where(cond_lt_a, cond_lt_b, a, b):
+    """Lane-wise ``a if cond_lt_a < cond_lt_b else b``."""
+    return vsel_lt(cond_lt_a, cond_lt_b, a[0], b[0]), vsel_lt(cond_lt_a, cond_lt_b, a[1], b[1])
+
+
+@_jit
+def _abs2(z):
+    """``|z|^2`` (for comparisons only)."""
+    return xadd(xmul(z[0], z[0]), xmul(z[1], z[1]))
+
+
+@_jit
+def _any_lt(a, b):
+    """Whether ``a < b`` in some lane."""
+    return vhmax(vsel_lt(a, b, vsplat(1.0), vzero())) > 0.0
+
+
+@_jit
+def _all_lt(a, b):
+    """Whether ``a < b`` in every lane (false where a lane is NaN)."""
+    return vhmax(vsel_lt(a, b, vzero(), vsplat(1.0))) == 0.0
+
+
+@_jit
+def _exp(z):
+    """``exp`` lane by lane (numba's scalar complex exponential)."""
+    re, im = z
+    for lane in range(WIDTH):
+        e = np.exp(complex(vlane(re, lane), vlane(im, lane)))
+        re = vset(re, lane, e.real)
+        im = vset(im, lane, e.imag)
+    return re, im
+
+
+@_jit
+def _sqrt(z):
+    """Principal square root lane by lane (numba's scalar ``np.sqrt``)."""
+    re, im = z
+    for lane in range(WIDTH):
+        e = np.sqrt(complex(vlane(re, lane), vlane(im, lane)))
+        re = vset(re, lane, e.real)
+        im = vset(im, lane, e.imag)
+    return re, im
+
+
+@_jit
+def _lane(z, lane):
+    return complex(vlane(z[0], lane), vlane(z[1], lane))
+
+
+@_jit
+def _inf_if_zero(z, w):
+    """``w`` where ``z != 0``, else ``inf + 0j`` (the kernels' guarded ``1 / z``)."""
+    return _where_nonzero(z, w, (vsplat(np.inf), vzero()))
+
+
+# ---------------------------------------------------------------- closed forms
+
 @_jit
 def _cosh_sinhc(x):
     """``(cosh x, sinh(x) / x)`` from one complex exponential and one
-    reciprocal (numba's complex ``cosh`` and ``sinh`` cost ~120 ns each, its
-    ``exp`` ~20 ns); ``sinh x / x`` by its series for ``|x| < 0.1``, where
+    reciprocal; ``sinh x / x`` by its series for ``|x| < 0.1``, where
     ``e^x - e^-x`` would cancel.  The pieces keep ``|x| <= ~3``: no overflow."""
-    e = np.exp(x)
-    ei = 1.0 / e
-    c = 0.5 * (e + ei)
-    if abs(x) < 0.1:
-        x2 = x * x
-        acc = _SINHC[5] + 0j
+    e = _exp(x)
+    ei = _div(_real(1.0), e)
+    c = _mul(_real(0.5), _add(e, ei))
+    m2 = _abs2(x)
+    small = vsplat(0.01)                                  # |x|^2 < 0.01: the series
+    acc = c
+    if _any_lt(m2, small):
+        x2 = _mul(x, x)
+        acc = _add(_real(_SINHC[5]), _real(0.0))
         for i in range(4, -1, -1):
-            acc = acc * x2 + _SINHC[i]
-        return c, acc
-    return c, 0.5 * (e - ei) / x
-
-
-@_jit
-def _sinhc(x):
-    return _cosh_sinhc(x)[1]
-
-
-@_jit
-def _cosh(x):
-    return _cosh_sinhc(x)[0]
+            acc = _add(_mul(acc, x2), _real(_SINHC[i]))
+    direct = acc
+    if not _all_lt(m2, small):
+        direct = _div(_mul(_real(0.5), _sub(e, ei)), x)
+    return c, _where(m2, small, acc, direct)
 
 
 @_jit
@@ -65,83 +199,98 @@ def _coefficients(s1, s2, r1, r2, h):
     and as ``(cosh p' sinhc q' - sinhc p' cosh q') h^3 / (2 a b')`` where
     ``A ~ B`` (``b' = +-b``, the sign putting ``a`` and ``b'`` on the same
     side).  ``r1, r2 = sqrt(s1), sqrt(s2)`` (per frequency: the caller
-    takes them once for all lengths).
+    takes them once for all lengths); ``h`` a float.
     """
-    a = r1 * h
-    b = r2 * h
-    p = 0.5 * (a + b)
-    q = 0.5 * (a - b)
+    hc = _real(h)
+    a = _mul(r1, hc)
+    b = _mul(r2, hc)
+    p = _mul(_real(0.5), _add(a, b))
+    q = _mul(_real(0.5), _sub(a, b))
     cp, sp = _cosh_sinhc(p)
     cq, sq = _cosh_sinhc(q)
     ca, sa = _cosh_sinhc(a)
-    d0 = 0.5 * h * h * sp * sq
-    A = s1 * h * h
-    B = s2 * h * h
-    big = max(abs(A), abs(B))
-    if big <= 4.0:
-        hh = 1.0 + 0j
-        Bp = 1.0 + 0j
-        acc = hh * _FACT[1]
+    d0 = _mul(_mul(_real(0.5 * h * h), sp), sq)
+    A = _mul(_mul(s1, hc), hc)
+    B = _mul(_mul(s2, hc), hc)
+    a2 = _abs2(A)
+    b2 = _abs2(B)
+    big2 = vsel_lt(a2, b2, b2, a2)                 # max(|A|, |B|)^2
+    series = vsel_le(big2, vsplat(16.0), vsplat(-1.0), vsplat(1.0))          # < 0: series
+    apart = vsel_ge(_abs2(_sub(A, B)), xmul(vsplat(0.0625), big2), vsplat(-1.0), vsplat(1.0))
+    zero = vzero()
+    out = (zero, zero)
+    if _any_lt(series, zero):
+        hh = _real(1.0)
+        Bp = _real(1.0)
+        acc = _mul(hh, _real(_FACT[1]))
         for k in range(2, _N_SERIES + 1):
-            Bp = Bp * B
-            hh = A * hh + Bp
-            acc = acc + hh * _FACT[k]
+            Bp = _mul(Bp, B)
+            hh = _add(_mul(A, hh), Bp)
+            acc = _add(acc, _mul(hh, _real(_FACT[k])))
         out = acc
-    elif abs(A - B) >= 0.25 * big:
-        out = (sa - _cosh_sinhc(b)[1]) / (A - B)
-    elif (a * np.conj(b)).real < 0:          # b' = -b: p' = q, q' = p
-        out = (cq * sp - sq * cp) / (-2 * a * b)
-    else:
-        out = (cp * sq - sp * cq) / (2 * a * b)
-    d1 = h * h * h * out
-    return ca - s1 * d0, h * sa - s1 * d1, d0, d1
+    if _any_lt(zero, series):
+        rest = (zero, zero)
+        if _any_lt(apart, zero):
+            rest = _div(_sub(sa, _cosh_sinhc(b)[1]), _sub(A, B))
+        if _any_lt(zero, apart):
+            # b' = -b: p' = q, q' = p, where Re(a conj b) < 0
+            re_ab = xsub(xmul(a[0], b[0]), xmul(a[1], xneg(b[1])))
+            flip = _div(_sub(_mul(cq, sp), _mul(sq, cp)), _mul(_mul(_real(-2.0), a), b))
+            same = _div(_sub(_mul(cp, sq), _mul(sp, cq)), _mul(_mul(_real(2.0), a), b))
+            near = _where(re_ab, zero, flip, same)
+            rest = _where(apart, zero, rest, near)
+        out = _where(series, zero, out, rest)
+    d1 = _mul(_real(h * h * h), out)
+    return (_sub(ca, _mul(s1, d0)), _sub(_mul(hc, sa), _mul(s1, d1)), d0, d1)
 
 
 @_jit
 def _roots(sigma, pi):
-    half = 0.5 * sigma
-    d = np.sqrt(half * half - pi)
-    if (np.conj(half) * d).real < 0:
-        d = -d
-    s1 = half + d
-    s2 = pi / s1 if s1 != 0 else 0j
+    """The roots ``s1, s2`` of ``s^2 - sigma s + pi`` (``s1`` the larger, by
+    the sign of the discriminant's root; ``s2 = pi / s1``)."""
+    half = _mul(_real(0.5), sigma)
+    d = _sqrt(_sub(_mul(half, half), pi))
+    re = xsub(xmul(half[0], d[0]), xmul(xneg(half[1]), d[1]))      # Re(conj(half) d)
+    d = _where(re, vzero(), _neg(d), d)
+    s1 = _add(half, d)
+    s2 = _where_nonzero(s1, _div(pi, s1), _real(0.0))
     return s1, s2
 
 
-# 2x2 matrices as tuples (a00, a01, a10, a11): no allocation in compiled code
+# 2x2 matrices of complex lanes as tuples (a00, a01, a10, a11)
 
 @_jit
 def _mm(a, b):
-    return (a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3],
-            a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3])
+    return (_add(_mul(a[0], b[0]), _mul(a[1], b[2])), _add(_mul(a[0], b[1]), _mul(a[1], b[3])),
+            _add(_mul(a[2], b[0]), _mul(a[3], b[2])), _add(_mul(a[2], b[1]), _mul(a[3], b[3])))
 
 
 @_jit
 def _inv(a):
-    det = a[0] * a[3] - a[1] * a[2]
-    r = 1.0 / det if det != 0 else complex(np.inf, 0.0)
-    return (a[3] * r, -a[1] * r, -a[2] * r, a[0] * r), det
+    det = _sub(_mul(a[0], a[3]), _mul(a[1], a[2]))
+    r = _inf_if_zero(det, _div(_real(1.0), det))
+    return (_mul(a[3], r), _mul(_neg(a[1]), r), _mul(_neg(a[2]), r), _mul(a[0], r)), det
 
 
 @_jit
 def _sym(a):
-    m = 0.5 * (a[1] + a[2])
+    m = _mul(_real(0.5), _add(a[1], a[2]))
     return (a[0], m, m, a[3])
 
 
 @_jit
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3])
+def _madd(a, b):
+    return (_add(a[0], b[0]), _add(a[1], b[1]), _add(a[2], b[2]), _add(a[3], b[3]))
 
 
 @_jit
-def _sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3])
+def _msub(a, b):
+    return (_sub(a[0], b[0]), _sub(a[1], b[1]), _sub(a[2], b[2]), _sub(a[3], b[3]))
 
 
 @_jit
-def _neg(a):
-    return (-a[0], -a[1], -a[2], -a[3])
+def _mneg(a):
+    return (_neg(a[0]), _neg(a[1]), _neg(a[2]), _neg(a[3]))
 
 
 @_jit
@@ -152,16 +301,16 @@ def _tr(a):
 @_jit
 def _flip(a):
     """``S a S`` for ``S = diag(1, -1)``."""
-    return (a[0], -a[1], -a[2], a[3])
+    return (a[0], _neg(a[1]), _neg(a[2]), a[3])
 
 
 @_jit
-def _neg2(a):
-    ar00, ar01, ar10, ar11 = a[0].real, a[1].real, a[2].real, a[3].real
-    det = ar00 * ar11 - ar01 * ar10
+def _neg2(a00, a01, a10, a11):
+    """Negative eigenvalues (0, 1 or 2) of the real part of a symmetric 2x2."""
+    det = a00 * a11 - a01 * a10
     if det < 0:
         return 1
-    if ar00 < 0 or (ar00 == 0 and ar11 < 0):
+    if a00 < 0 or (a00 == 0 and a11 < 0):
         return 2
     return 0
 
@@ -184,10 +333,16 @@ def _bending_field(a0, a1, d0, d1, c, e, mu, rho):
     [e mu, 0, 0, -e^2 rho], [mu^2 c, 0, 0, -mu e], [0, mu + rho^2 e,
     mu c + rho e, 0]``.
     """
-    T11 = (a0 - d0 * (c * mu), a1 - d1 * (c * mu + e * rho), d1 * (e * mu), a0 - d0 * (e * rho))
-    T12 = (a1 * c - d1 * (c * c * mu + e), d0 * e, -(d0 * e), a1 * e - d1 * (e * e * rho))
-    T22 = (a0 - d0 * (mu * c), -(d1 * (mu * e)), d1 * (mu * c + rho * e) - a1,
-           a0 - d0 * (rho * e))
+    cmu = _mul(c, mu)
+    erho = _mul(e, rho)
+    emu = _mul(e, mu)
+    T11 = (_sub(a0, _mul(d0, cmu)), _sub(a1, _mul(d1, _add(cmu, erho))), _mul(d1, emu),
+           _sub(a0, _mul(d0, erho)))
+    de = _mul(d0, e)
+    T12 = (_sub(_mul(a1, c), _mul(d1, _add(_mul(_mul(c, c), mu), e))), de, _neg(de),
+           _sub(_mul(a1, e), _mul(d1, _mul(_mul(e, e), rho))))
+    T22 = (_sub(a0, _mul(d0, cmu)), _neg(_mul(d1, emu)), _sub(_mul(d1, _add(cmu, erho)), a1),
+           _sub(a0, _mul(d0, erho)))
     return T11, T12, T22
 
 
@@ -198,51 +353,75 @@ def _axial_field(a0, a1, d0, d1, Cb, Mb):
     CM = _mm(Cb, Mb)
     MC = _mm(Mb, Cb)
     CMC = _mm(CM, Cb)
-    T11 = (a0 + d0 * CM[0], d0 * CM[1], d0 * CM[2], a0 + d0 * CM[3])
-    T12 = (a1 * Cb[0] + d1 * CMC[0], a1 * Cb[1] + d1 * CMC[1], a1 * Cb[2] + d1 * CMC[2],
-           a1 * Cb[3] + d1 * CMC[3])
-    T22 = (a0 + d0 * MC[0], d0 * MC[1], d0 * MC[2], a0 + d0 * MC[3])
+    T11 = (_add(a0, _mul(d0, CM[0])), _mul(d0, CM[1]), _mul(d0, CM[2]), _add(a0, _mul(d0, CM[3])))
+    T12 = (_add(_mul(a1, Cb[0]), _mul(d1, CMC[0])), _add(_mul(a1, Cb[1]), _mul(d1, CMC[1])),
+           _add(_mul(a1, Cb[2]), _mul(d1, CMC[2])), _add(_mul(a1, Cb[3]), _mul(d1, CMC[3])))
+    T22 = (_add(a0, _mul(d0, MC[0])), _mul(d0, MC[1]), _mul(d0, MC[2]), _add(a0, _mul(d0, MC[3])))
     return T11, T12, T22
 
 
 @_jit
-def _block2(T11, T12, T22, m, count, logdet):
-    """End blocks (K11, K12, K21, K22), ``log D`` (0 unless ``logdet``) and
-    clamped count of a 4x4-state block over ``2^m`` pieces, from the
-    blocks ``T11, T12, T22`` of one piece's field matrix."""
+def _block2(T11, T12, T22, m, count, logdet, ld, neg):
+    """End blocks (K11, K12, K21, K22) of a 4x4-state block over ``2^m``
+    pieces, from the blocks ``T11, T12, T22`` of one piece's field matrix;
+    per lane ``log D`` into ``ld`` (if ``logdet``) and the clamped count
+    into ``neg`` (if ``count``), both (8,) and set here."""
     iT, det = _inv(T12)
     K11 = _sym(_mm(iT, T11))
     K22 = _sym(_mm(T22, iT))
-    K12 = _neg(iT)
+    K12 = _mneg(iT)
     K21 = _tr(K12)
-    ld = _log(det) * 2.0 ** m if logdet else 0j
-    neg = 0
+    for lane in range(WIDTH):
+        ld[lane] = _log(_lane(det, lane)) * 2.0 ** m if logdet else 0j
+        neg[lane] = 0
     for j in range(m):
-        pv = _add(K22, K11)
+        pv = _madd(K22, K11)
         ip, det = _inv(pv)
         mult = 2 ** (m - 1 - j)
-        if count:
-            neg += _neg2(pv) * mult
+        for lane in range(WIDTH):
+            if count:
+                neg[lane] += _neg2(vlane(pv[0][0], lane), vlane(pv[1][0], lane),
+                                   vlane(pv[2][0], lane), vlane(pv[3][0], lane)) * mult
+            if logdet:
+                ld[lane] += _log(_lane(det, lane)) * float(mult)
         XA = _mm(ip, K21)
         XB = _mm(ip, K12)
-        K12n = _neg(_mm(K12, XB))
-        K11 = _sym(_sub(K11, _mm(K12, XA)))
-        K22 = _sym(_sub(K22, _mm(K21, XB)))
+        K12n = _mneg(_mm(K12, XB))
+        K11 = _sym(_msub(K11, _mm(K12, XA)))
+        K22 = _sym(_msub(K22, _mm(K21, XB)))
         K12 = K12n
         K21 = _tr(K12n)
-        if logdet:
-            ld += _log(det) * float(mult)
-    return K11, K12, K21, K22, ld, neg
+    return K11, K12, K21, K22
 
 
 @_jit
-def _put2(out, f, i, o, K11, K12, K21, K22):
+def _put(out, f0, nl, i, o, z):
+    for lane in range(nl):
+        out[f0 + lane, i, o] = _lane(z, lane)
+
+
+@_jit
+def _put2(out, f0, nl, i, o, K11, K12, K21, K22):
     for r in range(2):
         for c in range(2):
-            out[f, i, o + r * 4 + c] = K11[2 * r + c]
-            out[f, i, o + r * 4 + 2 + c] = K12[2 * r + c]
-            out[f, i, o + (2 + r) * 4 + c] = K21[2 * r + c]
-            out[f, i, o + (2 + r) * 4 + 2 + c] = K22[2 * r + c]
+            _put(out, f0, nl, i, o + r * 4 + c, K11[2 * r + c])
+            _put(out, f0, nl, i, o + r * 4 + 2 + c, K12[2 * r + c])
+            _put(out, f0, nl, i, o + (2 + r) * 4 + c, K21[2 * r + c])
+            _put(out, f0, nl, i, o + (2 + r) * 4 + 2 + c, K22[2 * r + c])
+
+
+@_jit
+def _lanes(a, f0):
+    """Entries ``f0 ... f0 + 7`` of a complex 1-D array as lanes (past the
+    end: the last entry; a single entry: in every lane)."""
+    re = vzero()
+    im = vzero()
+    last = a.shape[0] - 1
+    for lane in range(WIDTH):
+        z = a[min(f0 + lane, last)]
+        re = vset(re, lane, z.real)
+        im = vset(im, lane, z.imag)
+    return re, im
 
 
 @_jit
@@ -257,82 +436,97 @@ def straight_stiffness(omega, rho_v, props, lengths, ms, count, logdet, K, ld, J
     the segments and their halvings.  ``ld`` is 0 unless ``logdet`` (a
     complex logarithm per block and halving: a good part of the cost).
     """
-    for f in range(omega.shape[0]):
-        pr = props[min(f, props.shape[0] - 1)]
-        Af, EI, kGA, GJ = pr[0], pr[1], pr[2], pr[3]
-        mm, rr, rhoJ, EA = pr[4], pr[5], pr[6], pr[7]
-        al, iK, m_ax, rho_f = pr[8], pr[9], pr[10], pr[11]
-        w2 = omega[f] * omega[f]
+    n = omega.shape[0]
+    lb = np.zeros(WIDTH, dtype=np.complex128)
+    la = np.zeros(WIDTH, dtype=np.complex128)
+    nb_ = np.zeros(WIDTH, dtype=np.int64)
+    na = np.zeros(WIDTH, dtype=np.int64)
+    lt = np.zeros(WIDTH, dtype=np.complex128)
+    nt = np.zeros(WIDTH, dtype=np.int64)
+    for f0 in range(0, n, WIDTH):
+        nl = min(WIDTH, n - f0)
+        g = f0 if props.shape[0] > 1 else 0
+        Af, EI, kGA, GJ = (_lanes(props[:, 0], g), _lanes(props[:, 1], g),
+                           _lanes(props[:, 2], g), _lanes(props[:, 3], g))
+        mm, rr, rhoJ, EA = (_lanes(props[:, 4], g), _lanes(props[:, 5], g),
+                            _lanes(props[:, 6], g), _lanes(props[:, 7], g))
+        al, iK, m_ax, rho_f = (_lanes(props[:, 8], g), _lanes(props[:, 9], g),
+                               _lanes(props[:, 10], g), _lanes(props[:, 11], g))
+        w = _lanes(omega, f0)
+        w2 = _mul(w, w)
         # bending (u, theta | F, M) in the first plane; the second plane's
         # system matrix is S A S, S = diag(1, -1, 1, -1) (the signs of the
         # rotation and the moment), so its end blocks are those of the first
         # with the off-diagonal signs flipped (exactly: a negation commutes
         # with rounding), and its log D and clamped count are the same
-        c = 1.0 / kGA
-        e = 1.0 / EI
-        mu = w2 * mm
-        rho = w2 * rr
-        bs1, bs2 = _roots(-w2 * (rr / EI + mm / kGA), -(w2 * mm / EI) * (1.0 - w2 * rr / kGA))
+        c = _div(_real(1.0), kGA)
+        e = _div(_real(1.0), EI)
+        mu = _mul(w2, mm)
+        rho = _mul(w2, rr)
+        bs1, bs2 = _roots(_mul(_neg(w2), _add(_div(rr, EI), _div(mm, kGA))),
+                          _mul(_neg(_div(_mul(w2, mm), EI)),
+                               _sub(_real(1.0), _div(_mul(w2, rr), kGA))))
         # axial (uz, zeta | Fz, -P): A = [[0, C], [M, 0]]; the sign of P
         # flips row/column 3
-        C00 = 1.0 / EA
-        C01 = Af / EA - al
-        C10 = al - Af / EA
-        C11 = Af * (2.0 * al - iK - Af / EA)
-        M00, M01, M10, M11 = m_ax, rho_f, -rho_f, -rho_v[f] / Af
-        Cb = (C00, -C01, C10, -C11)
-        Mb = (-w2 * M00, -w2 * M01, w2 * M10, w2 * M11)
-        CM00 = C00 * M00 + C01 * M10
-        CM01 = C00 * M01 + C01 * M11
-        CM10 = C10 * M00 + C11 * M10
-        CM11 = C10 * M01 + C11 * M11
-        as1, as2 = _roots(-w2 * (CM00 + CM11), w2 * w2 * (CM00 * CM11 - CM01 * CM10))
+        C00 = _div(_real(1.0), EA)
+        C01 = _sub(_div(Af, EA), al)
+        C10 = _sub(al, _div(Af, EA))
+        C11 = _mul(Af, _sub(_sub(_mul(_real(2.0), al), iK), _div(Af, EA)))
+        M00, M01, M10, M11 = m_ax, rho_f, _neg(rho_f), _div(_neg(_lanes(rho_v, f0)), Af)
+        Cb = (C00, _neg(C01), C10, _neg(C11))
+        nw2 = _neg(w2)
+        Mb = (_mul(nw2, M00), _mul(nw2, M01), _mul(w2, M10), _mul(w2, M11))
+        CM00 = _add(_mul(C00, M00), _mul(C01, M10))
+        CM01 = _add(_mul(C00, M01), _mul(C01, M11))
+        CM10 = _add(_mul(C10, M00), _mul(C11, M10))
+        CM11 = _add(_mul(C10, M01), _mul(C11, M11))
+        as1, as2 = _roots(_mul(nw2, _add(CM00, CM11)),
+                          _mul(_mul(w2, w2), _sub(_mul(CM00, CM11), _mul(CM01, CM10))))
         # the square roots of every block's eigenvalues, once for all lengths
-        br1, br2, ar1, ar2 = np.sqrt(bs1), np.sqrt(bs2), np.sqrt(as1), np.sqrt(as2)
-        s = -w2 * rhoJ / GJ
-        sr = np.sqrt(s)
+        br1, br2, ar1, ar2 = _sqrt(bs1), _sqrt(bs2), _sqrt(as1), _sqrt(as2)
+        sr = _sqrt(_div(_mul(nw2, rhoJ), GJ))
         for i in range(lengths.shape[0]):
             m = ms[i]
             h = lengths[i] / 2.0 ** m
             a0, a1, d0, d1 = _coefficients(bs1, bs2, br1, br2, h)
             T11, T12, T22 = _bending_field(a0, a1, d0, d1, c, e, mu, rho)
-            K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
-            _put2(K, f, i, 0, K11, K12, K21, K22)
-            _put2(K, f, i, 16, _flip(K11), _flip(K12), _flip(K21), _flip(K22))
-            tot = 2.0 * lb
-            neg = 2 * nb_
+            K11, K12, K21, K22 = _block2(T11, T12, T22, m, count, logdet, lb, nb_)
+            _put2(K, f0, nl, i, 0, K11, K12, K21, K22)
+            _put2(K, f0, nl, i, 16, _flip(K11), _flip(K12), _flip(K21), _flip(K22))
             a0, a1, d0, d1 = _coefficients(as1, as2, ar1, ar2, h)
             T11, T12, T22 = _axial_field(a0, a1, d0, d1, Cb, Mb)
-            K11, K12, K21, K22, lb, nb_ = _block2(T11, T12, T22, m, count, logdet)
-            _put2(K, f, i, 32, K11, K12, K21, K22)
-            tot += lb
-            neg += nb_
+            K11, K12, K21, K22 = _block2(T11, T12, T22, m, count, logdet, la, na)
+            _put2(K, f0, nl, i, 32, K11, K12, K21, K22)
             # torsion (rz | Mz): T = c0(s) I + c1(s) A, A = [[0, 1/GJ], [-w2 rhoJ, 0]]
-            r1 = sr * h
-            a0, sc = _cosh_sinhc(r1)
-            a1 = h * sc
-            T11, T12, T21, T22 = a0, a1 / GJ, -a1 * w2 * rhoJ, a0
-            iT = 1.0 / T12 if T12 != 0 else complex(np.inf, 0.0)
-            k11, k22, k12 = iT * T11, T22 * iT, -iT
+            hc = _real(h)
+            a0, sc = _cosh_sinhc(_mul(sr, hc))
+            a1 = _mul(hc, sc)
+            T11, T12, T22 = a0, _div(a1, GJ), a0
+            iT = _inf_if_zero(T12, _div(_real(1.0), T12))
+            k11, k22, k12 = _mul(iT, T11), _mul(T22, iT), _neg(iT)
             k21 = k12
-            lt = _log(T12) * 2.0 ** m if logdet else 0j
+            for lane in range(WIDTH):
+                lt[lane] = _log(_lane(T12, lane)) * 2.0 ** m if logdet else 0j
+                nt[lane] = 0
             for j in range(m):
-                pv = k22 + k11
-                ip = 1.0 / pv if pv != 0 else complex(np.inf, 0.0)
-                if count and pv.real < 0:
-                    neg += 2 ** (m - 1 - j)
-                XA = ip * k21
-                XB = ip * k12
-                k12n = -k12 * XB
-                k11 = k11 - k12 * XA
-                k22 = k22 - k21 * XB
+                pv = _add(k22, k11)
+                ip = _inf_if_zero(pv, _div(_real(1.0), pv))
+                for lane in range(WIDTH):
+                    if count and vlane(pv[0], lane) < 0:
+                        nt[lane] += 2 ** (m - 1 - j)
+                    if logdet:
+                        lt[lane] += _log(_lane(pv, lane)) * 2.0 ** (m - 1 - j)
+                XA = _mul(ip, k21)
+                XB = _mul(ip, k12)
+                k12n = _mul(_neg(k12), XB)
+                k11 = _sub(k11, _mul(k12, XA))
+                k22 = _sub(k22, _mul(k21, XB))
                 k12 = k12n
                 k21 = k12n
-                if logdet:
-                    lt += _log(pv) * 2.0 ** (m - 1 - j)
-            K[f, i, 48] = k11
-            K[f, i, 49] = k12
-            K[f, i, 50] = k21
-            K[f, i, 51] = k22
-            ld[f, i] = tot + lt
-            J0[f, i] = neg
+            _put(K, f0, nl, i, 48, k11)
+            _put(K, f0, nl, i, 49, k12)
+            _put(K, f0, nl, i, 50, k21)
+            _put(K, f0, nl, i, 51, k22)
+            for lane in range(nl):
+                ld[f0 + lane, i] = 2.0 * lb[lane] + la[lane] + lt[lane]
+                J0[f0 + lane, i] = 2 * nb_[lane] + na[lane] + nt[lane]

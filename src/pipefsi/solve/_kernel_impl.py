@@ -22,7 +22,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "42d4c36e786fa592c55b8fa28dca20138d5335cab04e027ecdb7843e49e0c048"
+SIMD_SOURCE_SHA256 = "207e914217a7a075908afd0c826397237b8ff29e7837c4fbf161009e0d4b2427"
 
 
 @_jit

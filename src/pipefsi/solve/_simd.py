@@ -1,5 +1,6 @@
 """Eight doubles as one value in numba code: explicit SIMD for the lanes of
-the sparse ``L D L^T`` (:mod:`pipefsi.solve._kernel_impl`).
+the sparse ``L D L^T`` (:mod:`pipefsi.solve._kernel_impl`) and of the straight
+element's end stiffness (:mod:`pipefsi.elements._straight_kernel`).
 
 numba leaves LLVM's SLP vectoriser off, and its loop vectoriser does not
 take the 8-iteration loops over frequency lanes (it cannot prove that the
@@ -32,6 +33,16 @@ Complex lanes are kept as two such values, real and imaginary parts
     Sum and maximum of the eight lanes.
 ``vprefetch(a, i)``
     A hint to bring row ``i`` of ``a`` into the cache (no effect on values).
+``xadd``, ``xsub``, ``xmul``, ``xdiv``, ``xneg``
+    The same operations with no fast-math flag: IEEE rounding of each, lane
+    for lane that of scalar code (the straight element's kernel,
+    :mod:`pipefsi.elements._straight_kernel`, equals its scalar evaluation
+    bit for bit).
+``vset(v, l, x)``
+    ``v`` with lane ``l`` replaced by ``x``.
+``vsel_lt(a, b, x, y)``, ``vsel_le``, ``vsel_ge``, ``vsel_ne``
+    Lane-wise ``x if a < b else y`` (``<=``, ``>=``, ``!=``; a NaN compares
+    false, except for ``!=``).
 """
 
 from __future__ import annotations
@@ -43,7 +54,8 @@ from numba import types
 from numba.core.extending import intrinsic, models, overload, register_model
 
 __all__ = ["WIDTH", "cload", "cstore", "vload", "vstore", "vsplat", "vzero", "vmax", "vabs",
-           "vsqrt", "vlane", "vsum", "vhmax", "vprefetch"]
+           "vsqrt", "vlane", "vsum", "vhmax", "vprefetch", "xadd", "xsub", "xmul", "xdiv",
+           "xneg", "vset", "vsel_lt", "vsel_le", "vsel_ge", "vsel_ne"]
 
 #: lanes of one vector value
 WIDTH = 8
@@ -335,3 +347,75 @@ def _ov_neg(v):
         return lambda v: _vneg(v)
     return None
 
+
+
+# ------------------------------------------------------------ exact arithmetic
+# IEEE operations with no fast-math flag at all (no contraction into FMA, no
+# reciprocal for a division, signed zeros kept): lane for lane the same
+# rounding as numba's scalar float and complex code, for kernels whose
+# results must equal a scalar computation bit for bit
+# (:mod:`pipefsi.elements._straight_kernel`).
+
+def _exact_binary(name):
+    @intrinsic
+    def op(typingctx, v, w):
+        if not (v == vec8 and w == vec8):
+            return None
+
+        def codegen(context, builder, sig, args):
+            return getattr(builder, name)(args[0], args[1])
+        return vec8(v, w), codegen
+    return op
+
+
+xadd, xsub, xmul, xdiv = (_exact_binary(n) for n in ("fadd", "fsub", "fmul", "fdiv"))
+xadd.__doc__ = "Lane-wise ``v + w``, IEEE exact rounding (no fast-math flag)."
+xsub.__doc__ = "Lane-wise ``v - w``, IEEE exact rounding."
+xmul.__doc__ = "Lane-wise ``v * w``, IEEE exact rounding (never fused into an FMA)."
+xdiv.__doc__ = "Lane-wise ``v / w``, IEEE exact rounding (never a reciprocal)."
+
+
+@intrinsic
+def xneg(typingctx, v):
+    """Lane-wise ``-v`` (sign flip, exact)."""
+    if v != vec8:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.fneg(args[0])
+    return vec8(v), codegen
+
+
+@intrinsic
+def vset(typingctx, v, l, x):
+    """``v`` with lane ``l`` replaced by the float ``x``."""
+    if not (v == vec8 and isinstance(l, types.Integer) and isinstance(x, types.Float)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        idx = context.cast(builder, args[1], sig.args[1], types.int32)
+        return builder.insert_element(args[0], args[2], idx)
+    return vec8(v, l, x), codegen
+
+
+def _select(op, ordered):
+    @intrinsic
+    def sel(typingctx, a, b, x, y):
+        if not all(t == vec8 for t in (a, b, x, y)):
+            return None
+
+        def codegen(context, builder, sig, args):
+            cmp = builder.fcmp_ordered if ordered else builder.fcmp_unordered
+            return builder.select(cmp(op, args[0], args[1]), args[2], args[3])
+        return vec8(a, b, x, y), codegen
+    return sel
+
+
+vsel_lt = _select("<", True)
+vsel_lt.__doc__ = "Lane-wise ``x if a < b else y`` (false where ``a`` or ``b`` is NaN)."
+vsel_le = _select("<=", True)
+vsel_le.__doc__ = "Lane-wise ``x if a <= b else y`` (false where ``a`` or ``b`` is NaN)."
+vsel_ge = _select(">=", True)
+vsel_ge.__doc__ = "Lane-wise ``x if a >= b else y`` (false where ``a`` or ``b`` is NaN)."
+vsel_ne = _select("!=", False)
+vsel_ne.__doc__ = "Lane-wise ``x if a != b else y`` (true where ``a`` or ``b`` is NaN, as ``!=``)."
