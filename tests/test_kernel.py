@@ -747,3 +747,26 @@ def test_end_rotation_is_the_state_rotation_at_the_end_rows():
         R = np.linalg.qr(rng.standard_normal((3, 3)))[0]
         Q = state_rotation(R)
         assert np.array_equal(Q[_END_ROWS[:, None], _END_ROWS[None, :]], end_rotation(R))
+
+
+def test_assembly_map_canonical_form_equals_numpy():
+    """The compiled canonical order of the assembly terms (two stable
+    counting sorts) and the starts of the runs of duplicates, against
+    NumPy's stable argsort of the combined key: the same permutation and
+    runs (hence the same sums), with many duplicates and an empty input."""
+    from pipefsi.solve._nodal_impl import canonical
+    rng = np.random.default_rng(3)
+    for n, n_tgt, n_src in ((0, 1, 1), (1, 1, 1), (500, 40, 30), (5000, 3000, 700)):
+        tgt = rng.integers(0, n_tgt, n).astype(np.int64)
+        src = rng.integers(0, n_src, n).astype(np.int64)
+        val = rng.standard_normal(n)
+        key = tgt * n_src + src
+        order = np.argsort(key, kind="stable")
+        k = key[order]
+        first = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]])) if n else \
+            np.zeros(0, dtype=np.int64)
+        data = np.add.reduceat(val[order], first) if n else np.zeros(0)
+        got_order, got_first = canonical(tgt, src, n_src)
+        assert np.array_equal(got_order, order) and np.array_equal(got_first, first)
+        assert np.array_equal(np.add.reduceat(val[got_order], got_first) if n else
+                              np.zeros(0), data)

@@ -563,9 +563,10 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
                   plan.pair_j, plan.pair_off, plan.scatter_tgt, plan.scatter_src,
                   plan.scatter_w, k)
         x[:, perm, :] = y.reshape(n, size, k)
-    # a solution that is not finite is never reported as solved, whatever the
-    # compiled residual says (NaN and inf propagate through the sum)
-    res[~np.isfinite(x.sum(axis=(1, 2)))] = np.inf
+        # a solution that is not finite is never reported as solved (NaN and
+        # inf propagate through the sum); the LDL^T kernel's residual checks
+        # the same sum of its solutions itself
+        res[~np.isfinite(x.sum(axis=(1, 2)))] = np.inf
     return (x, res, ld) if logdet else (x, res)
 
 

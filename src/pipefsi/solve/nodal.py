@@ -755,15 +755,7 @@ class NodalSystem:
         nb_ = self.n_blocks
         keys = np.array([i * nb_ + j for i, j in self._pair_list], dtype=np.int64)
         offs = np.array([self._pair_off[p] for p in self._pair_list], dtype=np.int64)
-
-        def pair_off(br: np.ndarray, bc: np.ndarray) -> np.ndarray:
-            k = br * nb_ + bc
-            i = np.minimum(np.searchsorted(keys, k), max(keys.size - 1, 0))
-            if not np.array_equal(keys[i], k):          # every pair was registered
-                raise RuntimeError("assembly map: a block pair outside the pattern")
-            return offs[i]
-        # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local nonzeros (i, j):
-        # per rotation the (a, b, t) triples with Q[a, i] Q[b, j] != 0, then all its segments
+        from ._nodal_impl import canonical, segment_terms
         tgt, src, val = [], [], []
         self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
                                 for gi in range(len(self._lengths))]
@@ -775,46 +767,45 @@ class NodalSystem:
         self._seg_offset = np.concatenate([[0], np.cumsum(nnz)[:-1]]).astype(np.int64)
         self._seg_nnz_total = int(nnz.sum())
         self._seg_nnz_uniform = int(nnz[0]) if nnz.size and np.all(nnz == nnz[0]) else 0
-        # candidate (a, b) of each local nonzero (i, j) from the block pattern of
-        # the end rotation (3x3 on u and theta, 1 on zeta); weights Q[a,i] Q[b,j]
+        # global K[a, b] = sum_ij Q[a, i] K_loc[i, j] Q[b, j] over the local
+        # nonzeros (i, j): candidate (a, b) of each from the block pattern of
+        # the end rotation (3x3 on u and theta, 1 on zeta), weights Q[a,i] Q[b,j]
+        ok = True
         for gi, seg_idx in enumerate(self._group_segments):
             if seg_idx.size == 0:
                 continue
             nz_rows, nz_cols = patterns[gi]
             aa, bb, tt = _rotation_candidates(nz_rows, nz_cols)
-            ii, jj = nz_rows[tt], nz_cols[tt]
-            rot = np.array([self._segments[k].rot for k in seg_idx])
-            Qs = self._rot[rot]                                            # (m, 14, 14)
-            ww = Qs[:, aa, ii] * Qs[:, bb, jj]                             # (m, q)
-            dofs = np.array([self._segments[k].dofs for k in seg_idx])     # (m, 14)
-            ga, gb = dofs[:, aa], dofs[:, bb]
-            live = (ga >= 0) & (gb >= 0) & (ww != 0)
-            kk = np.broadcast_to(seg_idx[:, None], ga.shape)[live]
-            ga, gb, w_ = ga[live], gb[live], ww[live]
-            t_ = np.broadcast_to(tt, live.shape)[live]
-            br, bc = self.block_of[ga], self.block_of[gb]
-            tgt.append(pair_off(br, bc) + self._pos_in_block[ga] * bs_arr[bc] + self._pos_in_block[gb])
-            src.append(self._seg_offset[kk] + t_)
-            val.append(w_ * us[ga] * us[gb] / self.force_scale)
+            Qs = self._rot[np.array([self._segments[k].rot for k in seg_idx])]     # (m, 14, 14)
+            dofs = np.array([self._segments[k].dofs for k in seg_idx], dtype=np.int64)
+            t, s_, v, good = segment_terms(
+                aa, bb, np.ascontiguousarray(nz_rows[tt], dtype=np.int64),
+                np.ascontiguousarray(nz_cols[tt], dtype=np.int64), tt, Qs, dofs,
+                seg_idx.astype(np.int64), self._seg_offset, self.block_of, self._pos_in_block,
+                bs_arr, keys, offs, nb_, us, float(self.force_scale))
+            ok = ok and good
+            tgt.append(t)
+            src.append(s_)
+            val.append(v)
         r, c = self._pt_rows.astype(np.int64), self._pt_cols.astype(np.int64)
         if r.size:
             br, bc = self.block_of[r], self.block_of[c]
-            tgt.append(pair_off(br, bc) + self._pos_in_block[r] * bs_arr[bc] + self._pos_in_block[c])
+            k = br * nb_ + bc
+            i = np.minimum(np.searchsorted(keys, k), max(keys.size - 1, 0))
+            ok = ok and np.array_equal(keys[i], k)
+            tgt.append(offs[i] + self._pos_in_block[r] * bs_arr[bc] + self._pos_in_block[c])
             src.append(self._seg_nnz_total + np.arange(r.size))
             val.append(np.ones(r.size))
-        tgt, src, val = (np.concatenate(a) if a else np.zeros(0) for a in (tgt, src, val))
+        if not ok:                                     # every pair was registered
+            raise RuntimeError("assembly map: a block pair outside the pattern")
         n_src = self._seg_nnz_total + self._pt_rows.size
         # canonical form (sorted by target, then source; duplicates summed in
         # their order), as scipy's CSR conversion gives it
-        key = tgt.astype(np.int64) * max(n_src, 1) + src.astype(np.int64)
-        order = np.argsort(key, kind="stable")
-        key = key[order]
-        first = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]])) if key.size \
-            else np.zeros(0, dtype=np.int64)
-        data = np.add.reduceat(val[order], first) if key.size else np.zeros(0)
-        kf = key[first]
-        rows = kf // max(n_src, 1)
-        cols = kf - rows * max(n_src, 1)
+        tgt, src, val = (np.concatenate(a).astype(dt) if a else np.zeros(0, dt)
+                         for a, dt in ((tgt, np.int64), (src, np.int64), (val, float)))
+        order, first = canonical(tgt, src, n_src)
+        rows, cols = tgt[order[first]], src[order[first]]
+        data = np.add.reduceat(val[order], first) if first.size else np.zeros(0)
         self._map = (rows, cols, data)
         self._map_shape = (self._flat_size, n_src)
         self._scatter_csr = None
