@@ -770,3 +770,64 @@ def test_assembly_map_canonical_form_equals_numpy():
         assert np.array_equal(got_order, order) and np.array_equal(got_first, first)
         assert np.array_equal(np.add.reduceat(val[got_order], got_first) if n else
                               np.zeros(0), data)
+
+
+def test_vector_exp_and_sqrt_match_the_scalar_functions():
+    """The straight kernel's vector complex ``exp`` and ``sqrt`` against
+    numba's scalar ``np.exp`` and ``np.sqrt`` (which the lanes outside their
+    ranges still call) on random arguments over ten orders of magnitude and
+    the special values: within 2.5 eps of the modulus (msun's exp, sin and
+    cos are each within one unit in the last place, and the product
+    e^re cos(im) adds one rounding: measured 1.9 eps; the root's
+    sqrt(a^2 + b^2) for hypot: 1.2 eps), the same signed zeros, and the
+    lanes out of range (huge, tiny, inf, NaN) equal bit for bit."""
+    import numba as nb
+
+    from pipefsi.elements import _straight_kernel as sk
+    from pipefsi.solve._simd import WIDTH, vlane, vset, vzero
+
+    @nb.njit
+    def vector(zr, zi, which, outr, outi):
+        for g in range(0, zr.size, WIDTH):
+            a, b = vzero(), vzero()
+            for lane in range(WIDTH):
+                a = vset(a, lane, zr[g + lane])
+                b = vset(b, lane, zi[g + lane])
+            r, i = sk._exp((a, b)) if which == 0 else sk._sqrt((a, b))
+            for lane in range(WIDTH):
+                outr[g + lane] = vlane(r, lane)
+                outi[g + lane] = vlane(i, lane)
+
+    @nb.njit
+    def scalar(zr, zi, which, outr, outi):
+        for k in range(zr.size):
+            z = complex(zr[k], zi[k])
+            e = np.exp(z) if which == 0 else np.sqrt(z)
+            outr[k] = e.real
+            outi[k] = e.imag
+
+    rng = np.random.default_rng(11)
+    special = np.array([[0.0, 0.0], [-0.0, -0.0], [0.0, 1.0], [-1.0, 0.0], [-1.0, -0.0],
+                        [1e-200, 1e-200], [1e200, 3.0], [800.0, 1.0], [1.0, 2e5],
+                        [np.inf, 0.0], [np.nan, 1.0], [-750.0, 0.5], [-0.0, 2.0],
+                        [3.0, -0.0], [1e-170, 0.0], [0.0, -1e-170]])
+    for which in (0, 1):
+        parts = [special]
+        for scale in (1e-5, 1e-2, 1.0, 3.0, 30.0, 700.0 if which == 0 else 1e5):
+            parts.append(rng.uniform(-scale, scale, (4000, 2)))
+        z = np.concatenate(parts)
+        z = z[:z.shape[0] // WIDTH * WIDTH]
+        zr, zi = np.ascontiguousarray(z[:, 0]), np.ascontiguousarray(z[:, 1])
+        got = [np.empty(zr.size) for _ in range(2)]
+        ref = [np.empty(zr.size) for _ in range(2)]
+        vector(zr, zi, which, *got)
+        scalar(zr, zi, which, *ref)
+        g, r = np.empty(zr.size, dtype=complex), np.empty(zr.size, dtype=complex)
+        g.real, g.imag = got
+        r.real, r.imag = ref
+        fin = np.isfinite(r) & (r != 0)
+        assert np.all(np.abs(g[fin] - r[fin]) <= 2.5 * np.finfo(float).eps * np.abs(r[fin]))
+        n_sp = special.shape[0]
+        for k in (0, 1):       # the special values: the same bits, NaN included
+            assert np.array_equal(got[k][:n_sp], ref[k][:n_sp], equal_nan=True)
+            assert np.array_equal(np.signbit(got[k][:n_sp]), np.signbit(ref[k][:n_sp]))

@@ -7,17 +7,19 @@ reference: equal to rounding, tested), evaluated for eight frequencies at a
 time: each complex quantity is a pair ``(re, im)`` of eight-lane SIMD values
 (:mod:`pipefsi.solve._simd`), one lane per frequency.
 
-Every lane is computed with the operations, in the order, of numba's scalar
-complex arithmetic (CPython's product and quotient, IEEE rounding with no
-fused multiply-add): a lane equals the frequency-by-frequency scalar
-evaluation bit for bit, and the lanes are only faster (4-6x on the
-benchmark's chains).  Where the scalar evaluation branches (a series for
-small arguments, the guards of a zero divisor), both sides are evaluated
-where some lane needs them and each lane takes its own; the comparisons of
-moduli are made on squared moduli (the same decision but at a rounding of
-the threshold, where the two sides agree to rounding).  The complex
-exponentials, square roots and logarithms are taken lane by lane by numba's
-scalar functions.
+The arithmetic repeats numba's scalar complex arithmetic operation by
+operation (CPython's product and quotient, IEEE rounding with no fused
+multiply-add).  Where the scalar evaluation branches (a series for small
+arguments, the guards of a zero divisor, the forms for nearly equal roots),
+every side that some lane needs is evaluated and each lane takes its own;
+the comparisons of moduli are made on squared moduli.  The complex
+exponential and square root are vector forms of the C library's
+algorithms (FreeBSD msun's ``exp``, ``sin`` and ``cos``; NumPy's complex
+square root with ``hypot(a, b) = sqrt(a^2 + b^2)``), within about two units
+in the last place of numba's scalar functions (tested), which take any lane
+outside their ranges.  So a frequency's result never depends on the other
+frequencies of its group (tested), and the whole is 3x the scalar kernel
+it replaced on one segment length (measured).
 """
 
 from __future__ import annotations
@@ -27,15 +29,16 @@ import math
 import numba as nb
 import numpy as np
 
-from ..solve._simd import (WIDTH, vabs, vhmax, vlane, vsel_ge, vsel_le, vsel_lt, vsel_ne,
-                           vset, vsplat, vzero, xadd, xdiv, xmul, xneg, xsub)
+from ..solve._simd import (WIDTH, vabs, vcopysign, vfloor, vhmax, vlane, vpow2, vrint, vsel_ge,
+                           vsel_le, vsel_lt, vsel_ne, vset, vsplat, vsqrt, vzero, xadd, xdiv,
+                           xmul, xneg, xsub)
 
 _jit = nb.njit(cache=True, error_model="numpy", nogil=True)
 
 #: SHA-256 of ``solve/_simd.py``: numba keys this module's cache on this
 #: file only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "207e914217a7a075908afd0c826397237b8ff29e7837c4fbf161009e0d4b2427"
+SIMD_SOURCE_SHA256 = "294cd502ddd122d32b8c6662ee7dfd1ff380e36d89c4c88fbd8509bd35838467"
 
 _SINHC = np.array([1.0 / math.factorial(2 * k + 1) for k in range(6)])
 _FACT = np.array([1.0 / math.factorial(2 * k + 1) for k in range(16)])
@@ -127,25 +130,124 @@ def _all_lt(a, b):
     return vhmax(vsel_lt(a, b, vzero(), vsplat(1.0))) == 0.0
 
 
+# The exponential and the sine and cosine of a real lane value: FreeBSD
+# msun's algorithms (e_exp.c; e_rem_pio2.c's medium range with its second
+# round; k_sin.c, k_cos.c), each within about one unit in the last place of
+# the C library's (tested), in exact IEEE lane operations.
+_LN2_HI, _LN2_LO, _INV_LN2 = 6.93147180369123816490e-01, 1.90821492927058770002e-10, \
+    1.44269504088896338700e+00
+_P1, _P2, _P3, _P4, _P5 = (1.66666666666666019037e-01, -2.77777777770155933842e-03,
+                           6.61375632143793436117e-05, -1.65339022054652515390e-06,
+                           4.13813679705723846039e-08)
+_INV_PIO2, _PIO2_1, _PIO2_2, _PIO2_2T = (6.36619772367581382433e-01, 1.57079632673412561417e+00,
+                                         6.07710050630396597660e-11, 2.02226624879595063154e-21)
+_S1, _S2, _S3, _S4, _S5, _S6 = (-1.66666666666666324348e-01, 8.33333333332248946124e-03,
+                                -1.98412698298579493134e-04, 2.75573137070700676789e-06,
+                                -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C1, _C2, _C3, _C4, _C5, _C6 = (4.16666666666666019037e-02, -1.38888888888741095749e-03,
+                                2.48015872894767294178e-05, -2.75573143513906633035e-07,
+                                2.08757232129817482790e-09, -1.13596475577881948265e-11)
+#: the vector forms' ranges (|re| <= 700: no overflow of 2^k; |im| <= 1e5: the
+#: multiples of pi/2 exact); a lane outside takes numba's scalar function
+_EXP_MAX, _TRIG_MAX = 700.0, 1e5
+
+
+@_jit
+def _c(x):
+    return vsplat(x)
+
+
+@_jit
+def _vexp(x):
+    """``exp`` of real lanes within ``|x| <= 700`` (msun e_exp.c)."""
+    k = vrint(xmul(x, _c(_INV_LN2)))
+    hi = xsub(x, xmul(k, _c(_LN2_HI)))
+    lo = xmul(k, _c(_LN2_LO))
+    r = xsub(hi, lo)
+    t = xmul(r, r)
+    c = xsub(r, xmul(t, xadd(_c(_P1), xmul(t, xadd(_c(_P2), xmul(t, xadd(
+        _c(_P3), xmul(t, xadd(_c(_P4), xmul(t, _c(_P5)))))))))))
+    y = xsub(_c(1.0), xsub(xsub(lo, xdiv(xmul(r, c), xsub(_c(2.0), c))), hi))
+    return xmul(y, vpow2(k))
+
+
+@_jit
+def _vsincos(x):
+    """``(sin x, cos x)`` of real lanes within ``|x| <= 1e5`` (msun: the
+    reduction by pi/2 in two rounds, the kernels on ``|r| <= pi/4``)."""
+    fn = vrint(xmul(x, _c(_INV_PIO2)))
+    t = xsub(x, xmul(fn, _c(_PIO2_1)))
+    w = xmul(fn, _c(_PIO2_2))
+    r = xsub(t, w)
+    w = xsub(xmul(fn, _c(_PIO2_2T)), xsub(xsub(t, r), w))
+    r = xsub(r, w)
+    z = xmul(r, r)
+    zz = xmul(z, z)
+    sr = xadd(xadd(_c(_S2), xmul(z, xadd(_c(_S3), xmul(z, _c(_S4))))),
+              xmul(xmul(z, zz), xadd(_c(_S5), xmul(z, _c(_S6)))))
+    s = xadd(r, xmul(xmul(z, r), xadd(_c(_S1), xmul(z, sr))))
+    cr = xadd(xmul(z, xadd(_c(_C1), xmul(z, xadd(_c(_C2), xmul(z, _c(_C3)))))),
+              xmul(xmul(zz, zz), xadd(_c(_C4), xmul(z, xadd(_c(_C5), xmul(z, _c(_C6)))))))
+    hz = xmul(_c(0.5), z)
+    w = xsub(_c(1.0), hz)
+    c = xadd(w, xadd(xsub(xsub(_c(1.0), w), hz), xmul(z, cr)))
+    q = xsub(fn, xmul(_c(4.0), vfloor(xmul(fn, _c(0.25)))))          # quadrant 0..3
+    ns, nc = xneg(s), xneg(c)
+    sin = vsel_lt(q, _c(0.5), s, vsel_lt(q, _c(1.5), c, vsel_lt(q, _c(2.5), ns, nc)))
+    cos = vsel_lt(q, _c(0.5), c, vsel_lt(q, _c(1.5), ns, vsel_lt(q, _c(2.5), nc, s)))
+    # |x| < 2^-26: (x, 1), as msun (the reduction would turn -0 into +0)
+    tiny = _c(2.0 ** -26)
+    return vsel_lt(vabs(x), tiny, x, sin), vsel_lt(vabs(x), tiny, _c(1.0), cos)
+
+
 @_jit
 def _exp(z):
-    """``exp`` lane by lane (numba's scalar complex exponential)."""
+    """Complex ``exp`` lane-wise, ``e^re (cos im, sin im)`` as numba's; a
+    lane outside the vector ranges (or not finite) by numba's scalar
+    function."""
     re, im = z
-    for lane in range(WIDTH):
-        e = np.exp(complex(vlane(re, lane), vlane(im, lane)))
-        re = vset(re, lane, e.real)
-        im = vset(im, lane, e.imag)
-    return re, im
+    r = _vexp(re)
+    s, c = _vsincos(im)
+    out_r, out_i = xmul(r, c), xmul(r, s)
+    one, zero = vsplat(1.0), vzero()
+    bad = vsel_le(vabs(re), _c(_EXP_MAX), vsel_le(vabs(im), _c(_TRIG_MAX), zero, one), one)
+    if vhmax(bad) > 0.0:
+        for lane in range(WIDTH):
+            if vlane(bad, lane) > 0.0:
+                e = np.exp(complex(vlane(re, lane), vlane(im, lane)))
+                out_r = vset(out_r, lane, e.real)
+                out_i = vset(out_i, lane, e.imag)
+    return out_r, out_i
 
 
 @_jit
 def _sqrt(z):
-    """Principal square root lane by lane (numba's scalar ``np.sqrt``)."""
-    re, im = z
-    for lane in range(WIDTH):
-        e = np.sqrt(complex(vlane(re, lane), vlane(im, lane)))
-        re = vset(re, lane, e.real)
-        im = vset(im, lane, e.imag)
+    """Principal square root lane-wise, by numba's algorithm (NumPy's
+    ``npy_csqrt``) with ``hypot(a, b)`` as ``sqrt(a^2 + b^2)``; a lane whose
+    larger part is outside ``[1e-150, 1e150]`` (the squares would under- or
+    overflow) and not zero, or not finite, by numba's scalar function."""
+    a, b = z
+    h = vsqrt(xadd(xmul(a, a), xmul(b, b)))
+    aa = vabs(a)
+    t = vsqrt(xmul(xadd(aa, h), _c(0.5)))
+    two_t = xmul(_c(2.0), t)
+    zero = vzero()
+    pos = vsel_ge(a, zero, vsplat(1.0), zero)                       # a >= 0 (also -0.0)
+    re = vsel_lt(zero, pos, t, xdiv(vabs(b), two_t))
+    im = vsel_lt(zero, pos, xdiv(b, two_t), vcopysign(t, b))
+    m = vsel_lt(aa, vabs(b), vabs(b), aa)
+    nil = vsel_ne(m, zero, zero, vsplat(1.0))                       # a == b == 0
+    re = vsel_lt(zero, nil, zero, re)                               # (|b|, b) = (0, b)
+    im = vsel_lt(zero, nil, b, im)
+    bad = vsel_le(m, _c(1e150), vsel_le(_c(1e-150), m, zero, vsel_lt(zero, nil, zero,
+                                                                         vsplat(1.0))),
+                  vsplat(1.0))
+    if vhmax(bad) > 0.0:
+        for lane in range(WIDTH):
+            if vlane(bad, lane) > 0.0:
+                e = np.sqrt(complex(vlane(a, lane), vlane(b, lane)))
+                re = vset(re, lane, e.real)
+                im = vset(im, lane, e.imag)
     return re, im
 
 

@@ -22,7 +22,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "207e914217a7a075908afd0c826397237b8ff29e7837c4fbf161009e0d4b2427"
+SIMD_SOURCE_SHA256 = "294cd502ddd122d32b8c6662ee7dfd1ff380e36d89c4c88fbd8509bd35838467"
 
 
 @_jit

@@ -36,13 +36,17 @@ Complex lanes are kept as two such values, real and imaginary parts
 ``xadd``, ``xsub``, ``xmul``, ``xdiv``, ``xneg``
     The same operations with no fast-math flag: IEEE rounding of each, lane
     for lane that of scalar code (the straight element's kernel,
-    :mod:`pipefsi.elements._straight_kernel`, equals its scalar evaluation
-    bit for bit).
+    :mod:`pipefsi.elements._straight_kernel`, repeats numba's scalar
+    complex arithmetic with them).
 ``vset(v, l, x)``
     ``v`` with lane ``l`` replaced by ``x``.
 ``vsel_lt(a, b, x, y)``, ``vsel_le``, ``vsel_ge``, ``vsel_ne``
     Lane-wise ``x if a < b else y`` (``<=``, ``>=``, ``!=``; a NaN compares
     false, except for ``!=``).
+``vrint(v)``, ``vfloor(v)``, ``vcopysign(v, w)``, ``vpow2(n)``
+    Nearest integer, floor, ``copysign`` and ``2 ** n`` (integral ``n``
+    in ``[-1022, 1023]``), lane-wise and exact: the pieces of the vector
+    exponential and sine of the straight kernel.
 """
 
 from __future__ import annotations
@@ -55,7 +59,8 @@ from numba.core.extending import intrinsic, models, overload, register_model
 
 __all__ = ["WIDTH", "cload", "cstore", "vload", "vstore", "vsplat", "vzero", "vmax", "vabs",
            "vsqrt", "vlane", "vsum", "vhmax", "vprefetch", "xadd", "xsub", "xmul", "xdiv",
-           "xneg", "vset", "vsel_lt", "vsel_le", "vsel_ge", "vsel_ne"]
+           "xneg", "vset", "vsel_lt", "vsel_le", "vsel_ge", "vsel_ne", "vrint", "vfloor",
+           "vcopysign", "vpow2"]
 
 #: lanes of one vector value
 WIDTH = 8
@@ -352,8 +357,7 @@ def _ov_neg(v):
 # ------------------------------------------------------------ exact arithmetic
 # IEEE operations with no fast-math flag at all (no contraction into FMA, no
 # reciprocal for a division, signed zeros kept): lane for lane the same
-# rounding as numba's scalar float and complex code, for kernels whose
-# results must equal a scalar computation bit for bit
+# rounding as numba's scalar float and complex code
 # (:mod:`pipefsi.elements._straight_kernel`).
 
 def _exact_binary(name):
@@ -419,3 +423,37 @@ vsel_ge = _select(">=", True)
 vsel_ge.__doc__ = "Lane-wise ``x if a >= b else y`` (false where ``a`` or ``b`` is NaN)."
 vsel_ne = _select("!=", False)
 vsel_ne.__doc__ = "Lane-wise ``x if a != b else y`` (true where ``a`` or ``b`` is NaN, as ``!=``)."
+
+
+vrint = _unary("llvm.rint")
+vrint.__doc__ = "Lane-wise rounding to the nearest integer (ties to even), exact."
+vfloor = _unary("llvm.floor")
+vfloor.__doc__ = "Lane-wise floor, exact."
+
+
+@intrinsic
+def vcopysign(typingctx, v, w):
+    """Lane-wise ``copysign(v, w)``: the modulus of ``v`` with the sign bit of ``w``."""
+    if not (v == vec8 and w == vec8):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.call(_declare(builder, "llvm.copysign", 2), args)
+    return vec8(v, w), codegen
+
+
+@intrinsic
+def vpow2(typingctx, n):
+    """Lane-wise ``2 ** n`` for integral ``n`` in ``[-1022, 1023]`` (the
+    exponent field set directly: exact; outside that range the bits are
+    meaningless, so callers keep ``n`` within it)."""
+    if n != vec8:
+        return None
+
+    def codegen(context, builder, sig, args):
+        i64v = ir.VectorType(ir.IntType(64), WIDTH)
+        k = builder.fptosi(args[0], i64v)
+        k = builder.add(k, ir.Constant(i64v, [1023] * WIDTH))
+        k = builder.shl(k, ir.Constant(i64v, [52] * WIDTH))
+        return builder.bitcast(k, _V)
+    return vec8(n), codegen
