@@ -159,7 +159,12 @@ def _c(x):
 
 @_jit
 def _vexp(x):
-    """``exp`` of real lanes within ``|x| <= 700`` (msun e_exp.c)."""
+    """``exp`` of real lanes within ``|x| <= 700`` (msun e_exp.c); a lane
+    outside (NaN included) is clamped first, so that ``2^k`` is formed from
+    an integer in range (its value is then meaningless: the caller replaces
+    it)."""
+    x = vsel_lt(x, _c(_EXP_MAX), x, _c(_EXP_MAX))
+    x = vsel_lt(_c(-_EXP_MAX), x, x, _c(-_EXP_MAX))
     k = vrint(xmul(x, _c(_INV_LN2)))
     hi = xsub(x, xmul(k, _c(_LN2_HI)))
     lo = xmul(k, _c(_LN2_LO))
