@@ -775,7 +775,7 @@ def test_assembly_map_canonical_form_equals_numpy():
 def test_vector_exp_and_sqrt_match_the_scalar_functions():
     """The straight kernel's vector complex ``exp`` and ``sqrt`` against
     numba's scalar ``np.exp`` and ``np.sqrt`` (which the lanes outside their
-    ranges still call) on random arguments over ten orders of magnitude and
+    ranges still call) on random arguments over the whole vector ranges and
     the special values: within 2.5 eps of the modulus (msun's exp, sin and
     cos are each within one unit in the last place, and the product
     e^re cos(im) adds one rounding: measured 1.9 eps; the root's
@@ -810,11 +810,19 @@ def test_vector_exp_and_sqrt_match_the_scalar_functions():
     special = np.array([[0.0, 0.0], [-0.0, -0.0], [0.0, 1.0], [-1.0, 0.0], [-1.0, -0.0],
                         [1e-200, 1e-200], [1e200, 3.0], [800.0, 1.0], [1.0, 2e5],
                         [np.inf, 0.0], [np.nan, 1.0], [-750.0, 0.5], [-0.0, 2.0],
-                        [3.0, -0.0], [1e-170, 0.0], [0.0, -1e-170]])
+                        [3.0, -0.0], [1e-170, 0.0], [0.0, -1e-170], [0.0, np.nan],
+                        [-0.0, np.nan], [np.nan, 0.0], [2.0, np.inf]])
+    sign = lambda n: rng.choice([-1.0, 1.0], n)                       # noqa: E731
     for which in (0, 1):
         parts = [special]
-        for scale in (1e-5, 1e-2, 1.0, 3.0, 30.0, 700.0 if which == 0 else 1e5):
+        for scale in (1e-5, 1e-2, 1.0, 3.0, 30.0):
             parts.append(rng.uniform(-scale, scale, (4000, 2)))
+        if which == 0:      # the vector ranges: |Re| <= 700, |Im| <= 1e5
+            parts.append(np.column_stack([rng.uniform(-700, 700, 8000),
+                                          rng.uniform(-1e5, 1e5, 8000)]))
+        else:               # parts over [1e-150, 1e150], each magnitude and sign
+            parts.append(np.column_stack([sign(8000) * 10.0 ** rng.uniform(-150, 150, 8000),
+                                          sign(8000) * 10.0 ** rng.uniform(-150, 150, 8000)]))
         z = np.concatenate(parts)
         z = z[:z.shape[0] // WIDTH * WIDTH]
         zr, zi = np.ascontiguousarray(z[:, 0]), np.ascontiguousarray(z[:, 1])
@@ -831,3 +839,70 @@ def test_vector_exp_and_sqrt_match_the_scalar_functions():
         for k in (0, 1):       # the special values: the same bits, NaN included
             assert np.array_equal(got[k][:n_sp], ref[k][:n_sp], equal_nan=True)
             assert np.array_equal(np.signbit(got[k][:n_sp]), np.signbit(ref[k][:n_sp]))
+
+
+def test_lane_helpers_take_each_branch_per_lane():
+    """One group of eight lanes through the axial field block, each lane in
+    another regime of ``_coefficients``: the series (|A|, |B| <= 4), roots
+    apart, and nearly equal roots of either relative sign of their square
+    roots (``a conj(b)`` with a negative and a positive real part), with
+    equal, nearly equal and complex-conjugate eigenvalues.  Each lane equals
+    the same lane evaluated alone (all eight lanes the same) bit for bit,
+    and ``scipy.linalg.expm`` to 1e-11 of its largest entry (the tolerance
+    of test_field_blocks_equal_scipy_expm)."""
+    import numba as nb
+    from scipy.linalg import expm
+
+    from pipefsi.elements import _straight_kernel as sk
+    from pipefsi.solve._simd import WIDTH, vlane, vset, vzero
+
+    @nb.njit
+    def lanes_of(z):
+        re, im = vzero(), vzero()
+        for lane in range(WIDTH):
+            re = vset(re, lane, z[lane].real)
+            im = vset(im, lane, z[lane].imag)
+        return re, im
+
+    @nb.njit
+    def run(sig, pi, h, coef, out, s12):
+        s1, s2 = sk._roots(lanes_of(sig), lanes_of(pi))
+        a0, a1, d0, d1 = sk._coefficients(s1, s2, sk._sqrt(s1), sk._sqrt(s2), h)
+        Cb = (lanes_of(coef[0]), lanes_of(coef[1]), lanes_of(coef[2]), lanes_of(coef[3]))
+        Mb = (lanes_of(coef[4]), lanes_of(coef[5]), lanes_of(coef[6]), lanes_of(coef[7]))
+        T = sk._axial_field(a0, a1, d0, d1, Cb, Mb)
+        for lane in range(WIDTH):
+            for b in range(3):
+                for i in range(4):
+                    out[lane, b, i] = complex(vlane(T[b][i][0], lane), vlane(T[b][i][1], lane))
+            s12[lane, 0] = complex(vlane(s1[0], lane), vlane(s1[1], lane))
+            s12[lane, 1] = complex(vlane(s2[0], lane), vlane(s2[1], lane))
+
+    # C = I, M = R diag(k1, k2) R^T: A^2 has the eigenvalues k1, k2
+    specs = [(-7.0, -7.0), (-7.0, -7.0 * (1 + 1e-9)), (-7.0 + 0.3j, -7.2 + 0.31j), (7.0, 7.1),
+             (-7.0 + 1e-3j, -7.0 - 1e-3j), (-1.0, -1.2), (-7.0, 3.0), (6.5j, 6.6j)]
+    rot = np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]])
+    C = np.repeat(np.eye(2)[None], 8, axis=0).astype(complex)
+    M = np.array([rot @ np.diag(k) @ rot.T for k in specs])
+    CM = C @ M
+    sig, pi = np.trace(CM, axis1=1, axis2=2), np.linalg.det(CM)
+    coef = np.concatenate([C.reshape(8, 4), M.reshape(8, 4)], axis=1).T.copy()
+    out, s12 = np.zeros((8, 3, 4), complex), np.zeros((8, 2), complex)
+    run(sig, pi, 1.0, coef, out, s12)
+    regimes = set()
+    for lane in range(8):
+        alone, s_alone = np.zeros((8, 3, 4), complex), np.zeros((8, 2), complex)
+        run(np.full(8, sig[lane]), np.full(8, pi[lane]), 1.0,
+            np.repeat(coef[:, lane:lane + 1], 8, axis=1).copy(), alone, s_alone)
+        assert np.array_equal(alone[0], out[lane]), specs[lane]
+        A = np.block([[np.zeros((2, 2)), C[lane]], [M[lane], np.zeros((2, 2))]])
+        ref = expm(A)
+        for b, (r, c) in enumerate(((0, 0), (0, 2), (2, 2))):
+            assert np.abs(out[lane, b].reshape(2, 2) - ref[r:r + 2, c:c + 2]).max() \
+                <= 1e-11 * np.abs(ref).max(), (specs[lane], b)
+        a, bb = np.sqrt(s12[lane])
+        big = max(abs(s12[lane, 0]), abs(s12[lane, 1]))
+        regimes.add("series" if big <= 4 else "apart" if abs(s12[lane, 0] - s12[lane, 1])
+                    >= 0.25 * big else "near, flipped" if (a * np.conj(bb)).real < 0
+                    else "near, same side")
+    assert regimes == {"series", "apart", "near, flipped", "near, same side"}

@@ -13,11 +13,11 @@ multiply-add).  Where the scalar evaluation branches (a series for small
 arguments, the guards of a zero divisor, the forms for nearly equal roots),
 every side that some lane needs is evaluated and each lane takes its own;
 the comparisons of moduli are made on squared moduli.  The complex
-exponential and square root are vector forms of the C library's
+exponential and square root are vector forms after the C library's
 algorithms (FreeBSD msun's ``exp``, ``sin`` and ``cos``; NumPy's complex
-square root with ``hypot(a, b) = sqrt(a^2 + b^2)``), within about two units
-in the last place of numba's scalar functions (tested), which take any lane
-outside their ranges.  So a frequency's result never depends on the other
+square root with ``hypot(a, b) = sqrt(a^2 + b^2)``), within 2.5 eps of the
+modulus of numba's scalar functions (tested), which take any lane outside
+their ranges.  So a frequency's result never depends on the other
 frequencies of its group (tested), and the whole is 3x the scalar kernel
 it replaced on one segment length (measured).
 """
@@ -130,10 +130,11 @@ def _all_lt(a, b):
     return vhmax(vsel_lt(a, b, vzero(), vsplat(1.0))) == 0.0
 
 
-# The exponential and the sine and cosine of a real lane value: FreeBSD
-# msun's algorithms (e_exp.c; e_rem_pio2.c's medium range with its second
-# round; k_sin.c, k_cos.c), each within about one unit in the last place of
-# the C library's (tested), in exact IEEE lane operations.
+# The exponential and the sine and cosine of a real lane value after FreeBSD
+# msun (e_exp.c; the reduction by pi/2 of e_rem_pio2.c's medium range, always
+# with its second round and without the tail of the reduced argument;
+# k_sin.c, k_cos.c; sin x = x below 2^-26), in exact IEEE lane operations:
+# the complex exponential is within 2.5 eps of |exp z| of numba's (tested).
 _LN2_HI, _LN2_LO, _INV_LN2 = 6.93147180369123816490e-01, 1.90821492927058770002e-10, \
     1.44269504088896338700e+00
 _P1, _P2, _P3, _P4, _P5 = (1.66666666666666019037e-01, -2.77777777770155933842e-03,
@@ -247,6 +248,7 @@ def _sqrt(z):
     bad = vsel_le(m, _c(1e150), vsel_le(_c(1e-150), m, zero, vsel_lt(zero, nil, zero,
                                                                          vsplat(1.0))),
                   vsplat(1.0))
+    bad = vsel_ne(h, h, vsplat(1.0), bad)           # a NaN part (m may hide it)
     if vhmax(bad) > 0.0:
         for lane in range(WIDTH):
             if vlane(bad, lane) > 0.0:
