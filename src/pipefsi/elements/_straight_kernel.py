@@ -38,7 +38,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True)
 #: SHA-256 of ``solve/_simd.py``: numba keys this module's cache on this
 #: file only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "294cd502ddd122d32b8c6662ee7dfd1ff380e36d89c4c88fbd8509bd35838467"
+SIMD_SOURCE_SHA256 = "7961542995f1903d09989de956b4a69781a436e08a90398e5487db225519d8cb"
 
 _SINHC = np.array([1.0 / math.factorial(2 * k + 1) for k in range(6)])
 _FACT = np.array([1.0 / math.factorial(2 * k + 1) for k in range(16)])
@@ -154,26 +154,21 @@ _EXP_MAX, _TRIG_MAX = 700.0, 1e5
 
 
 @_jit
-def _c(x):
-    return vsplat(x)
-
-
-@_jit
 def _vexp(x):
     """``exp`` of real lanes within ``|x| <= 700`` (msun e_exp.c); a lane
     outside (NaN included) is clamped first, so that ``2^k`` is formed from
     an integer in range (its value is then meaningless: the caller replaces
     it)."""
-    x = vsel_lt(x, _c(_EXP_MAX), x, _c(_EXP_MAX))
-    x = vsel_lt(_c(-_EXP_MAX), x, x, _c(-_EXP_MAX))
-    k = vrint(xmul(x, _c(_INV_LN2)))
-    hi = xsub(x, xmul(k, _c(_LN2_HI)))
-    lo = xmul(k, _c(_LN2_LO))
+    x = vsel_lt(x, vsplat(_EXP_MAX), x, vsplat(_EXP_MAX))
+    x = vsel_lt(vsplat(-_EXP_MAX), x, x, vsplat(-_EXP_MAX))
+    k = vrint(xmul(x, vsplat(_INV_LN2)))
+    hi = xsub(x, xmul(k, vsplat(_LN2_HI)))
+    lo = xmul(k, vsplat(_LN2_LO))
     r = xsub(hi, lo)
     t = xmul(r, r)
-    c = xsub(r, xmul(t, xadd(_c(_P1), xmul(t, xadd(_c(_P2), xmul(t, xadd(
-        _c(_P3), xmul(t, xadd(_c(_P4), xmul(t, _c(_P5)))))))))))
-    y = xsub(_c(1.0), xsub(xsub(lo, xdiv(xmul(r, c), xsub(_c(2.0), c))), hi))
+    c = xsub(r, xmul(t, xadd(vsplat(_P1), xmul(t, xadd(vsplat(_P2), xmul(t, xadd(
+        vsplat(_P3), xmul(t, xadd(vsplat(_P4), xmul(t, vsplat(_P5)))))))))))
+    y = xsub(vsplat(1.0), xsub(xsub(lo, xdiv(xmul(r, c), xsub(vsplat(2.0), c))), hi))
     return xmul(y, vpow2(k))
 
 
@@ -181,29 +176,30 @@ def _vexp(x):
 def _vsincos(x):
     """``(sin x, cos x)`` of real lanes within ``|x| <= 1e5`` (msun: the
     reduction by pi/2 in two rounds, the kernels on ``|r| <= pi/4``)."""
-    fn = vrint(xmul(x, _c(_INV_PIO2)))
-    t = xsub(x, xmul(fn, _c(_PIO2_1)))
-    w = xmul(fn, _c(_PIO2_2))
+    fn = vrint(xmul(x, vsplat(_INV_PIO2)))
+    t = xsub(x, xmul(fn, vsplat(_PIO2_1)))
+    w = xmul(fn, vsplat(_PIO2_2))
     r = xsub(t, w)
-    w = xsub(xmul(fn, _c(_PIO2_2T)), xsub(xsub(t, r), w))
+    w = xsub(xmul(fn, vsplat(_PIO2_2T)), xsub(xsub(t, r), w))
     r = xsub(r, w)
     z = xmul(r, r)
     zz = xmul(z, z)
-    sr = xadd(xadd(_c(_S2), xmul(z, xadd(_c(_S3), xmul(z, _c(_S4))))),
-              xmul(xmul(z, zz), xadd(_c(_S5), xmul(z, _c(_S6)))))
-    s = xadd(r, xmul(xmul(z, r), xadd(_c(_S1), xmul(z, sr))))
-    cr = xadd(xmul(z, xadd(_c(_C1), xmul(z, xadd(_c(_C2), xmul(z, _c(_C3)))))),
-              xmul(xmul(zz, zz), xadd(_c(_C4), xmul(z, xadd(_c(_C5), xmul(z, _c(_C6)))))))
-    hz = xmul(_c(0.5), z)
-    w = xsub(_c(1.0), hz)
-    c = xadd(w, xadd(xsub(xsub(_c(1.0), w), hz), xmul(z, cr)))
-    q = xsub(fn, xmul(_c(4.0), vfloor(xmul(fn, _c(0.25)))))          # quadrant 0..3
+    sr = xadd(xadd(vsplat(_S2), xmul(z, xadd(vsplat(_S3), xmul(z, vsplat(_S4))))),
+              xmul(xmul(z, zz), xadd(vsplat(_S5), xmul(z, vsplat(_S6)))))
+    s = xadd(r, xmul(xmul(z, r), xadd(vsplat(_S1), xmul(z, sr))))
+    cr = xadd(xmul(z, xadd(vsplat(_C1), xmul(z, xadd(vsplat(_C2), xmul(z, vsplat(_C3)))))),
+              xmul(xmul(zz, zz),
+                   xadd(vsplat(_C4), xmul(z, xadd(vsplat(_C5), xmul(z, vsplat(_C6)))))))
+    hz = xmul(vsplat(0.5), z)
+    w = xsub(vsplat(1.0), hz)
+    c = xadd(w, xadd(xsub(xsub(vsplat(1.0), w), hz), xmul(z, cr)))
+    q = xsub(fn, xmul(vsplat(4.0), vfloor(xmul(fn, vsplat(0.25)))))          # quadrant 0..3
     ns, nc = xneg(s), xneg(c)
-    sin = vsel_lt(q, _c(0.5), s, vsel_lt(q, _c(1.5), c, vsel_lt(q, _c(2.5), ns, nc)))
-    cos = vsel_lt(q, _c(0.5), c, vsel_lt(q, _c(1.5), ns, vsel_lt(q, _c(2.5), nc, s)))
+    sin = vsel_lt(q, vsplat(0.5), s, vsel_lt(q, vsplat(1.5), c, vsel_lt(q, vsplat(2.5), ns, nc)))
+    cos = vsel_lt(q, vsplat(0.5), c, vsel_lt(q, vsplat(1.5), ns, vsel_lt(q, vsplat(2.5), nc, s)))
     # |x| < 2^-26: (x, 1), as msun (the reduction would turn -0 into +0)
-    tiny = _c(2.0 ** -26)
-    return vsel_lt(vabs(x), tiny, x, sin), vsel_lt(vabs(x), tiny, _c(1.0), cos)
+    tiny = vsplat(2.0 ** -26)
+    return vsel_lt(vabs(x), tiny, x, sin), vsel_lt(vabs(x), tiny, vsplat(1.0), cos)
 
 
 @_jit
@@ -216,14 +212,8 @@ def _exp(z):
     s, c = _vsincos(im)
     out_r, out_i = xmul(r, c), xmul(r, s)
     one, zero = vsplat(1.0), vzero()
-    bad = vsel_le(vabs(re), _c(_EXP_MAX), vsel_le(vabs(im), _c(_TRIG_MAX), zero, one), one)
-    if vhmax(bad) > 0.0:
-        for lane in range(WIDTH):
-            if vlane(bad, lane) > 0.0:
-                e = np.exp(complex(vlane(re, lane), vlane(im, lane)))
-                out_r = vset(out_r, lane, e.real)
-                out_i = vset(out_i, lane, e.imag)
-    return out_r, out_i
+    bad = vsel_le(vabs(re), vsplat(_EXP_MAX), vsel_le(vabs(im), vsplat(_TRIG_MAX), zero, one), one)
+    return _scalar_lanes(re, im, bad, out_r, out_i, False)
 
 
 @_jit
@@ -235,8 +225,8 @@ def _sqrt(z):
     a, b = z
     h = vsqrt(xadd(xmul(a, a), xmul(b, b)))
     aa = vabs(a)
-    t = vsqrt(xmul(xadd(aa, h), _c(0.5)))
-    two_t = xmul(_c(2.0), t)
+    t = vsqrt(xmul(xadd(aa, h), vsplat(0.5)))
+    two_t = xmul(vsplat(2.0), t)
     zero = vzero()
     pos = vsel_ge(a, zero, vsplat(1.0), zero)                       # a >= 0 (also -0.0)
     re = vsel_lt(zero, pos, t, xdiv(vabs(b), two_t))
@@ -245,17 +235,25 @@ def _sqrt(z):
     nil = vsel_ne(m, zero, zero, vsplat(1.0))                       # a == b == 0
     re = vsel_lt(zero, nil, zero, re)                               # (|b|, b) = (0, b)
     im = vsel_lt(zero, nil, b, im)
-    bad = vsel_le(m, _c(1e150), vsel_le(_c(1e-150), m, zero, vsel_lt(zero, nil, zero,
+    bad = vsel_le(m, vsplat(1e150), vsel_le(vsplat(1e-150), m, zero, vsel_lt(zero, nil, zero,
                                                                          vsplat(1.0))),
                   vsplat(1.0))
     bad = vsel_ne(h, h, vsplat(1.0), bad)           # a NaN part (m may hide it)
+    return _scalar_lanes(a, b, bad, re, im, True)
+
+
+@_jit
+def _scalar_lanes(re, im, bad, out_r, out_i, sqrt):
+    """``(out_r, out_i)`` with each lane where ``bad > 0`` replaced by numba's
+    scalar ``np.sqrt`` (if ``sqrt``) or ``np.exp`` of ``re + im j``."""
     if vhmax(bad) > 0.0:
         for lane in range(WIDTH):
             if vlane(bad, lane) > 0.0:
-                e = np.sqrt(complex(vlane(a, lane), vlane(b, lane)))
-                re = vset(re, lane, e.real)
-                im = vset(im, lane, e.imag)
-    return re, im
+                z = complex(vlane(re, lane), vlane(im, lane))
+                e = np.sqrt(z) if sqrt else np.exp(z)
+                out_r = vset(out_r, lane, e.real)
+                out_i = vset(out_i, lane, e.imag)
+    return out_r, out_i
 
 
 @_jit

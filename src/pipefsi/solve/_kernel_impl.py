@@ -22,7 +22,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "294cd502ddd122d32b8c6662ee7dfd1ff380e36d89c4c88fbd8509bd35838467"
+SIMD_SOURCE_SHA256 = "7961542995f1903d09989de956b4a69781a436e08a90398e5487db225519d8cb"
 
 
 @_jit

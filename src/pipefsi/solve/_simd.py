@@ -218,15 +218,20 @@ def _declare(builder, name, n_args=1, vector=True):
     return fn
 
 
-@intrinsic
-def vmax(typingctx, v, w):
-    """Lane-wise maximum (LLVM ``maxnum``: a NaN lane takes the other value)."""
-    if not (v == vec8 and w == vec8):
-        return None
+def _binary_call(llvm_name):
+    @intrinsic
+    def op(typingctx, v, w):
+        if not (v == vec8 and w == vec8):
+            return None
 
-    def codegen(context, builder, sig, args):
-        return builder.call(_declare(builder, "llvm.maxnum", 2), args)
-    return vec8(v, w), codegen
+        def codegen(context, builder, sig, args):
+            return builder.call(_declare(builder, llvm_name, 2), args)
+        return vec8(v, w), codegen
+    return op
+
+
+vmax = _binary_call("llvm.maxnum")
+vmax.__doc__ = "Lane-wise maximum (LLVM ``maxnum``: a NaN lane takes the other value)."
 
 
 def _unary(llvm_name):
@@ -431,15 +436,8 @@ vfloor = _unary("llvm.floor")
 vfloor.__doc__ = "Lane-wise floor, exact."
 
 
-@intrinsic
-def vcopysign(typingctx, v, w):
-    """Lane-wise ``copysign(v, w)``: the modulus of ``v`` with the sign bit of ``w``."""
-    if not (v == vec8 and w == vec8):
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.call(_declare(builder, "llvm.copysign", 2), args)
-    return vec8(v, w), codegen
+vcopysign = _binary_call("llvm.copysign")
+vcopysign.__doc__ = "Lane-wise ``copysign(v, w)``: the modulus of ``v`` with the sign bit of ``w``."
 
 
 @intrinsic

@@ -1400,7 +1400,7 @@ def _distinct_lengths(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: rows of the 14-state that an end's displacements take (u, theta, zeta):
 #: ``end_rotation(R)`` is ``state_rotation(R)`` at these rows and columns
-_END_ROWS = np.array([0, 1, 2, 3, 4, 5, ZETA])
+_END_ROWS = np.array(END_DISPLACEMENTS)
 
 
 def _median(values) -> float:
