@@ -717,6 +717,27 @@ def test_buffer_pool_never_shares_a_buffer():
     buffers.clear()
 
 
+def test_buffers_are_aligned_to_cache_lines():
+    """Every buffer starts at a multiple of ALIGN bytes (a lane array's rows
+    are one cache line each only then): fresh, reused after another size
+    was taken from it, and above the pooled size; and it is writable over
+    its whole length (the alignment never cuts it short)."""
+    from pipefsi.solve import buffers
+    buffers.clear()
+    arrays = [buffers.take((37, 3), float), buffers.take((5,), np.uint8),
+              buffers.take((buffers.POOL_BYTES // 16 + 1,), complex)]
+    first = arrays[0]
+    buffers.give(first)
+    arrays.append(buffers.take((13, 8), float))             # the same raw buffer again
+    assert arrays[-1].base is first.base
+    for a in arrays:
+        assert a.ctypes.data % buffers.ALIGN == 0
+        assert a.flags.c_contiguous and a.flags.writeable
+        a[...] = 1
+        assert a.base.nbytes >= a.nbytes
+    buffers.clear()
+
+
 def test_iter_states_reuse_gives_the_same_solutions():
     """Solutions yielded in one reused buffer (chunk after chunk, copied by
     the caller) equal those of new arrays per chunk, bit for bit, on a

@@ -21,10 +21,14 @@ import weakref
 
 import numpy as np
 
-__all__ = ["POOL_BYTES", "take", "give", "clear"]
+__all__ = ["ALIGN", "POOL_BYTES", "take", "give", "clear"]
 
 #: bytes of free buffers kept between calls
 POOL_BYTES = 32 * 2 ** 20
+#: alignment of every pooled buffer [bytes]: one cache line, and one
+#: AVX-512 vector of 8 doubles (a lane array's rows are 8 doubles; rows
+#: that straddled two cache lines cost a fifth of a large network's solve)
+ALIGN = 64
 
 _LOCK = threading.Lock()
 _FREE: list[np.ndarray] = []          # raw 1-D uint8 buffers
@@ -42,23 +46,30 @@ def take(shape, dtype=complex) -> np.ndarray:
     Returns
     -------
     ndarray
-        C-contiguous; its contents are undefined.  Give it back with
-        :func:`give` when done (or drop it: it is then freed as usual).
+        C-contiguous, its first byte at a multiple of :data:`ALIGN`; its
+        contents are undefined.  Give it back with :func:`give` when done
+        (or drop it: it is then freed as usual).
     """
     dtype = np.dtype(dtype)
     n = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
-    if n > POOL_BYTES // 4:
-        return np.empty(shape, dtype)
+    if n > POOL_BYTES // 4:                     # never pooled
+        return _aligned(np.empty(n + ALIGN, dtype=np.uint8), n, shape, dtype)
     raw = None
     with _LOCK:
-        fit = [i for i, a in enumerate(_FREE) if a.nbytes >= n]
+        fit = [i for i, a in enumerate(_FREE) if a.nbytes >= n + ALIGN]
         if fit:
             raw = _FREE.pop(min(fit, key=lambda i: _FREE[i].nbytes))
     if raw is None:
-        raw = np.empty(max(n, dtype.itemsize), dtype=np.uint8)
+        raw = np.empty(max(n, dtype.itemsize) + ALIGN, dtype=np.uint8)
     with _LOCK:
         _OUT[id(raw)] = raw
-    return raw[:n].view(dtype).reshape(shape)
+    return _aligned(raw, n, shape, dtype)
+
+
+def _aligned(raw: np.ndarray, n: int, shape, dtype: np.dtype) -> np.ndarray:
+    """The ``n`` bytes of ``raw`` from its first multiple of :data:`ALIGN`, as ``shape``."""
+    start = -raw.ctypes.data % ALIGN
+    return raw[start:start + n].view(dtype).reshape(shape)
 
 
 def give(a: np.ndarray) -> None:
