@@ -448,7 +448,7 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
         knorm = vmax(knorm, rs)
         # 3. updates by the columns j with L[b, j] != 0, a panel of columns
         # with the same rows below b at a time (their L[b, j] d_j held in
-        # registers, four, two or one at a time), in ascending j for every
+        # registers, four, three, two or one at a time), in ascending j for every
         # row as the column-by-column loop; forward substitution (one
         # right-hand side: y_b summed in registers, not through memory)
         yb_r, yb_i = cload(Xc, b) if k == 1 else (z, z)
@@ -459,8 +459,6 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
             t = t1
             while t < Pt[P + 1]:
                 g = min(4, Pt[P + 1] - t)
-                if g == 3:
-                    g = 2
                 # L[b, j] d_j of the g columns, and y_b -= L[b, j] y_j
                 o0 = Rk[t]
                 o1 = Rk[t + 1] if g > 1 else o0
@@ -504,6 +502,16 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
                         cr, ci = cr - (ar * t2r - am * t2i), ci - (ar * t2i + am * t2r)
                         ar, am = cload(Lc, o3 + kk)
                         cstore(xc, r, cr - (ar * t3r - am * t3i), ci - (ar * t3i + am * t3r))
+                elif g == 3:
+                    for kk in range(ln):
+                        r = Li[k1 + kk]
+                        cr, ci = cload(xc, r)
+                        ar, am = cload(Lc, o0 + kk)
+                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        ar, am = cload(Lc, o1 + kk)
+                        cr, ci = cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r)
+                        ar, am = cload(Lc, o2 + kk)
+                        cstore(xc, r, cr - (ar * t2r - am * t2i), ci - (ar * t2i + am * t2r))
                 elif g == 2:
                     for kk in range(ln):
                         r = Li[k1 + kk]
