@@ -495,37 +495,37 @@ def _ldl_factor(Kc, Vc, Ap, Ai, qptr, src, w, Lp, Li, Lc, Dc, Ddc, Rj, Rk, Pp, P
                         r = Li[k1 + kk]
                         cr, ci = cload(xc, r)
                         ar, am = cload(Lc, o0 + kk)
-                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        cr, ci = (cr - ar * t0r) + am * t0i, (ci - ar * t0i) - am * t0r
                         ar, am = cload(Lc, o1 + kk)
-                        cr, ci = cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r)
+                        cr, ci = (cr - ar * t1r) + am * t1i, (ci - ar * t1i) - am * t1r
                         ar, am = cload(Lc, o2 + kk)
-                        cr, ci = cr - (ar * t2r - am * t2i), ci - (ar * t2i + am * t2r)
+                        cr, ci = (cr - ar * t2r) + am * t2i, (ci - ar * t2i) - am * t2r
                         ar, am = cload(Lc, o3 + kk)
-                        cstore(xc, r, cr - (ar * t3r - am * t3i), ci - (ar * t3i + am * t3r))
+                        cstore(xc, r, (cr - ar * t3r) + am * t3i, (ci - ar * t3i) - am * t3r)
                 elif g == 3:
                     for kk in range(ln):
                         r = Li[k1 + kk]
                         cr, ci = cload(xc, r)
                         ar, am = cload(Lc, o0 + kk)
-                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        cr, ci = (cr - ar * t0r) + am * t0i, (ci - ar * t0i) - am * t0r
                         ar, am = cload(Lc, o1 + kk)
-                        cr, ci = cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r)
+                        cr, ci = (cr - ar * t1r) + am * t1i, (ci - ar * t1i) - am * t1r
                         ar, am = cload(Lc, o2 + kk)
-                        cstore(xc, r, cr - (ar * t2r - am * t2i), ci - (ar * t2i + am * t2r))
+                        cstore(xc, r, (cr - ar * t2r) + am * t2i, (ci - ar * t2i) - am * t2r)
                 elif g == 2:
                     for kk in range(ln):
                         r = Li[k1 + kk]
                         cr, ci = cload(xc, r)
                         ar, am = cload(Lc, o0 + kk)
-                        cr, ci = cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r)
+                        cr, ci = (cr - ar * t0r) + am * t0i, (ci - ar * t0i) - am * t0r
                         ar, am = cload(Lc, o1 + kk)
-                        cstore(xc, r, cr - (ar * t1r - am * t1i), ci - (ar * t1i + am * t1r))
+                        cstore(xc, r, (cr - ar * t1r) + am * t1i, (ci - ar * t1i) - am * t1r)
                 else:
                     for kk in range(ln):
                         r = Li[k1 + kk]
                         cr, ci = cload(xc, r)
                         ar, am = cload(Lc, o0 + kk)
-                        cstore(xc, r, cr - (ar * t0r - am * t0i), ci - (ar * t0i + am * t0r))
+                        cstore(xc, r, (cr - ar * t0r) + am * t0i, (ci - ar * t0i) - am * t0r)
                 t += g
         if k == 1:
             cstore(Xc, b, yb_r, yb_i)
