@@ -173,18 +173,6 @@ class ElementMesh:
         return self.length / self.pieces if self.form == "line" else 0.0
 
 
-@dataclass(frozen=True)
-class _Segment:
-    """A line segment between two point-sets of unknowns (element ends or the interior node)."""
-
-    element: str
-    group: int                 #: index of its section group
-    s0: float                  #: start distance along the element [m]
-    length: float              #: [m]
-    dofs: np.ndarray           #: (14,) global unknown of each end displacement, -1 if restrained
-    rot: int                   #: index of its 14x14 end rotation
-
-
 def _ragged_arange(sizes: np.ndarray) -> np.ndarray:
     """``0 .. sizes[0]-1, 0 .. sizes[1]-1, ...`` concatenated (int array)."""
     sizes = np.asarray(sizes, dtype=np.int64)
@@ -405,8 +393,12 @@ class NodalSystem:
         key = self._keys.get(el.name)
         if key is None:
             m = self.model
-            key = (id(el.section), m.curvature(el.name), m.flexibility(el.name),
-                   m.mean_velocity(el.name), m.effective_tension(el.name))
+            if isinstance(el, Bend):
+                shape = (m.curvature(el.name), m.flexibility(el.name))
+            else:                                   # what curvature and flexibility give
+                shape = (0.0, 1.0)
+            key = (id(el.section),) + shape + (m.mean_velocity(el.name),
+                                               m.effective_tension(el.name))
             self._keys[el.name] = key
         return key
 
@@ -478,51 +470,46 @@ class NodalSystem:
         ``u, theta, P`` and the volumes of its two segment ends.
         """
         model = self.model
-        blocks: dict[str, list[int]] = {}
-        block_of: list[int] = []
-        scales: list[float] = []
-        self.unknown_names: list[str] = []
-        self._block_names: list[str] = []
-        sc = self.scale
-
+        groups = self._groups
         block_index: dict[str, int] = {}
+        self._block_names: list[str] = []
+        bid: list[int] = []                  # block of each unknown
+        names: list[str] = []
+        kinds: list[int] = []                # state component of each unknown (its scale)
 
-        def new(block: str, name: str, scale: float) -> int:
-            if block not in blocks:
-                blocks[block] = []
-                block_index[block] = len(self._block_names)
+        def new(block: str, name: str, kind: int) -> int:
+            b = block_index.get(block)
+            if b is None:
+                b = block_index[block] = len(self._block_names)
                 self._block_names.append(block)
-            i = len(block_of)
-            blocks[block].append(i)
-            block_of.append(block_index[block])
-            scales.append(scale)
-            self.unknown_names.append(name)
-            return i
-        struct: dict[str, np.ndarray] = {}
+            bid.append(b)
+            names.append(name)
+            kinds.append(kind)
+            return len(bid) - 1
+        struct: dict[str, list[int]] = {}
         group_fixed: dict[str, set] = {}
         for nd in model.nodes:
-            group_fixed.setdefault(self._groups[nd.name], set()).update(self.fixed[nd.name])
+            group_fixed.setdefault(groups[nd.name], set()).update(self.fixed[nd.name])
         for nd in model.nodes:
-            g = self._groups[nd.name]
+            g = groups[nd.name]
             if g not in struct:
                 fixed_g = group_fixed[g]
-                struct[g] = np.array([-1 if dof in fixed_g else new(g, f"{g}:{dof}", sc[i])
-                                      for i, dof in enumerate(NODE_DOFS)])
+                struct[g] = [-1 if dof in fixed_g else new(g, f"{g}:{dof}", i)
+                             for i, dof in enumerate(NODE_DOFS)]
         #: per node: its 6 structural unknowns (-1 where restrained) and its pressure (-1 if open)
         self.node_dofs: dict[str, np.ndarray] = {}
         for nd in model.nodes:
-            g = self._groups[nd.name]
-            p = -1 if nd.fluid == "open" else new(g, f"{nd.name}:p", sc[P])
-            self.node_dofs[nd.name] = np.concatenate([struct[g], [p]])
+            g = groups[nd.name]
+            p = -1 if nd.fluid == "open" else new(g, f"{nd.name}:p", P)
+            self.node_dofs[nd.name] = np.array(struct[g] + [p])
         self.acc_dof: dict[str, int] = {}
         for nd in model.nodes:
             if nd.accumulator is not None and nd.fluid != "open":
-                self.acc_dof[nd.name] = new(self._groups[nd.name], f"{nd.name}:volume", sc[ZETA])
+                self.acc_dof[nd.name] = new(groups[nd.name], f"{nd.name}:volume", ZETA)
         self.orifice_dof: dict[str, int] = {}
         for el in model.elements:
             if isinstance(el, Orifice):
-                self.orifice_dof[el.name] = new(self._groups[el.start], f"{el.name}:volume",
-                                                sc[ZETA])
+                self.orifice_dof[el.name] = new(groups[el.start], f"{el.name}:volume", ZETA)
         #: per line element: the points that bound its segments, each
         #: (distance, 7 unknowns u theta P, volume unknown of the segment end
         #: before it, of the segment start after it)
@@ -531,71 +518,104 @@ class NodalSystem:
             if not isinstance(el, Pipe):
                 continue
             L = model.length(el.name)
-            gs, ge = self._groups[el.start], self._groups[el.end]
-            z0 = new(gs, f"{el.name}:zeta(0)", sc[ZETA])
+            z0 = new(groups[el.start], f"{el.name}:zeta(0)", ZETA)
             pts = [(0.0, self.node_dofs[el.start], -1, z0)]
             if self.interior:
                 blk = f"{el.name}@"
-                d = np.array([new(blk, f"{el.name}@{c}", sc[i]) for i, c in
-                              enumerate(NODE_DOFS)] + [new(blk, f"{el.name}@p", sc[P])])
-                za = new(blk, f"{el.name}@zeta-", sc[ZETA])
-                zb = new(blk, f"{el.name}@zeta+", sc[ZETA])
+                d = np.array([new(blk, f"{el.name}@{c}", i) for i, c in
+                              enumerate(NODE_DOFS)] + [new(blk, f"{el.name}@p", P)])
+                za = new(blk, f"{el.name}@zeta-", ZETA)
+                zb = new(blk, f"{el.name}@zeta+", ZETA)
                 pts.append((INTERIOR_POINT * L, d, za, zb))
-            zl = new(ge, f"{el.name}:zeta(l)", sc[ZETA])
+            zl = new(groups[el.end], f"{el.name}:zeta(l)", ZETA)
             pts.append((L, self.node_dofs[el.end], zl, -1))
             self.points[el.name] = pts
-        self.size = len(block_of)
-        self.block_of = np.array(block_of, dtype=int)
-        self.unknown_scale = np.array(scales)
+        self.unknown_names: list[str] = names
+        self.size = len(bid)
+        self.block_of = np.array(bid, dtype=int)
+        self.unknown_scale = self.scale[np.array(kinds, dtype=int)] if kinds else np.zeros(0)
         self.n_blocks = len(self._block_names)
-        self.block_unknowns = [np.array(blocks[b], dtype=int) for b in self._block_names]
+        # each block's unknowns in ascending order, and each unknown's place in its block
+        order = np.argsort(self.block_of, kind="stable")
+        counts = np.bincount(self.block_of, minlength=self.n_blocks)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self.block_unknowns = np.split(order, starts[1:]) if self.n_blocks else []
         self._pos_in_block = np.zeros(self.size, dtype=int)
-        for idx in self.block_unknowns:
-            self._pos_in_block[idx] = np.arange(idx.size)
+        self._pos_in_block[order] = np.arange(self.size) - np.repeat(starts, counts)
 
     # --------------------------------------------------------- segments
     def _build_segments(self) -> None:
+        """The line segments between consecutive points of every line element
+        (its two ends, and the interior node): per segment its section group,
+        start distance and length, its 14 unknowns (-1 where restrained) and
+        its end rotation, as arrays (:attr:`_seg_group`, :attr:`_seg_s0`,
+        :attr:`_seg_len`, :attr:`_seg_dofs`, :attr:`_seg_rot`)."""
         model = self.model
-        self._segments: list[_Segment] = []
-        self._group_keys: list[int] = []
-        rots: dict[bytes, int] = {}
-        self._rot: list[np.ndarray] = []
+        self._group_keys: list[tuple] = []
+        group_index: dict[tuple, int] = {}
+        rots: dict[tuple, int] = {}
+        rot_list: list[np.ndarray] = []
+        names, groups, s0s, lens, rot_idx, d0s, d1s, z0s, z1s = ([] for _ in range(9))
         for el in model.elements:
             if not isinstance(el, Pipe):
                 continue
             key = self._line_key(el)
             pts = self.points[el.name]
-            outlet = model.outlet_end(el.name)
+            outlet = model.outlet_end(el.name) if key[3] != 0.0 else None
             if not isinstance(el, Bend):                # one frame along a straight line
                 Q = self.meshes[el.name].Q                  # blockdiag(R, R, R, R, 1, 1)
                 ends = [Q[_END_ROWS[:, None], _END_ROWS[None, :]]] * len(pts)
             else:
                 ends = [end_rotation(F) for F in model.frame(el.name, np.array([p[0] for p in pts]))]
-            for j, ((s0, d0, _, z0), (s1, d1, z1, _)) in enumerate(zip(pts[:-1], pts[1:])):
+            at_segment = None if outlet is None else (len(pts) - 2 if outlet == 1 else 0)
+            for j in range(len(pts) - 1):
+                s0, d0, _, z0 = pts[j]
+                s1, d1, z1, _ = pts[j + 1]
                 # the segment at a free outlet has its own kernel (docs/flow.md#ends)
-                at = outlet if outlet is not None and j == (len(pts) - 2 if outlet == 1 else 0) \
-                    else None
-                gkey = key if at is None else self._add_outlet_kernel(el, at)
-                if gkey not in self._group_keys:
+                gkey = key if j != at_segment else self._add_outlet_kernel(el, outlet)
+                gi = group_index.get(gkey)
+                if gi is None:
+                    gi = group_index[gkey] = len(self._group_keys)
                     self._group_keys.append(gkey)
-                gi = self._group_keys.index(gkey)
                 # each end in the element's frame at that end (they differ along a bend)
-                Q2 = np.zeros((2 * N_END, 2 * N_END))
-                Q2[:N_END, :N_END] = ends[j]
-                Q2[N_END:, N_END:] = ends[j + 1]
-                rk = Q2.tobytes()
-                if rk not in rots:
-                    rots[rk] = len(self._rot)
-                    self._rot.append(Q2)
-                dofs = np.concatenate([d0[:6], [z0], d1[:6], [z1]])
-                self._segments.append(_Segment(el.name, gi, s0, s1 - s0, dofs, rots[rk]))
-        self._rot = np.array(self._rot) if self._rot else np.zeros((0, 14, 14))
+                rk = (ends[j].tobytes(), ends[j + 1].tobytes())
+                r = rots.get(rk)
+                if r is None:
+                    r = rots[rk] = len(rot_list)
+                    Q2 = np.zeros((2 * N_END, 2 * N_END))
+                    Q2[:N_END, :N_END] = ends[j]
+                    Q2[N_END:, N_END:] = ends[j + 1]
+                    rot_list.append(Q2)
+                names.append(el.name)
+                groups.append(gi)
+                s0s.append(s0)
+                lens.append(s1 - s0)
+                rot_idx.append(r)
+                d0s.append(d0)
+                d1s.append(d1)
+                z0s.append(z0)
+                z1s.append(z1)
+        n = len(names)
+        self._seg_element = names
+        self._seg_group = np.array(groups, dtype=np.int64)
+        self._seg_s0 = np.array(s0s, dtype=float)
+        self._seg_len = np.array(lens, dtype=float)
+        self._seg_rot = np.array(rot_idx, dtype=np.int64)
+        D = np.empty((n, 2 * N_END), dtype=np.int64)
+        if n:
+            D[:, :6] = np.array(d0s)[:, :6]
+            D[:, 6] = z0s
+            D[:, 7:13] = np.array(d1s)[:, :6]
+            D[:, 13] = z1s
+        self._seg_dofs = D
+        self._rot = np.array(rot_list) if rot_list else np.zeros((0, 14, 14))
         # distinct (group, length) per group, the stiffness evaluated once each
+        self._group_segments = [np.flatnonzero(self._seg_group == gi)
+                                for gi in range(len(self._group_keys))]
         self._lengths: list[np.ndarray] = []
-        self._seg_len_idx = np.zeros(len(self._segments), dtype=int)
-        for gi in range(len(self._group_keys)):
-            idx = [i for i, sg in enumerate(self._segments) if sg.group == gi]
-            u, inv = _distinct_lengths(np.array([self._segments[i].length for i in idx]))
+        self._seg_len_idx = np.zeros(n, dtype=int)
+        for idx in self._group_segments:
+            u, inv = _distinct_lengths(self._seg_len[idx])
             self._lengths.append(u)
             self._seg_len_idx[idx] = inv
         self._pairs = self._segment_pairs()
@@ -606,9 +626,9 @@ class NodalSystem:
         at most two blocks (those of its two end points), found as the
         smallest and largest block of its unknowns; a segment with more is
         taken apart on its own."""
-        if not self._segments:
+        if not self._seg_group.size:
             return set()
-        D = np.array([sg.dofs for sg in self._segments])
+        D = self._seg_dofs
         B = np.where(D >= 0, self.block_of[np.maximum(D, 0)], -1)
         lo = np.where(B >= 0, B, np.iinfo(B.dtype).max).min(axis=1)
         hi = B.max(axis=1)
@@ -646,7 +666,7 @@ class NodalSystem:
             if nd.total_mass:
                 for i in range(3):
                     add(dofs[i], dofs[i], 0.0, 0.0, -nd.total_mass)
-            if nd.inertia.any():
+            if nd.inertia.tobytes() != _NO_INERTIA and nd.inertia.any():
                 for i in range(3):
                     for j in range(3):
                         if nd.inertia[i, j]:
@@ -659,11 +679,20 @@ class NodalSystem:
                     -acc.inertance(model.fluid))
         # each end's generalised force -P(0) / +P(l) is the node's pressure:
         # rows (K q)_zeta(0) - P = 0 and (K q)_zeta(l) + P = 0, and the node's
-        # volume balance sum_end zeta(l) - sum_start zeta(0) - zeta_out = 0
-        for pts in self.points.values():
-            for _, d, z_before, z_after in pts:
-                sym(z_after, d[6], -1.0)
-                sym(z_before, d[6], 1.0)
+        # volume balance sum_end zeta(l) - sum_start zeta(0) - zeta_out = 0:
+        # per point, sym(z_after, P, -1) then sym(z_before, P, +1), as arrays
+        pts = [pt for ps in self.points.values() for pt in ps]
+        if pts:
+            pz = np.array([(d[6], z_before, z_after) for _, d, z_before, z_after in pts],
+                          dtype=int)
+            Pn, zb, za = pz[:, 0], pz[:, 1], pz[:, 2]
+            r4 = np.stack([za, Pn, zb, Pn], axis=1).ravel()
+            c4 = np.stack([Pn, za, Pn, zb], axis=1).ravel()
+            v4 = np.tile([-1.0, -1.0, 1.0, 1.0], len(pts))
+            keep = (r4 >= 0) & (c4 >= 0)
+            rows.extend(r4[keep].tolist())
+            cols.extend(c4[keep].tolist())
+            coef.extend((v, 0.0, 0.0) for v in v4[keep].tolist())
         for el in model.elements:
             if isinstance(el, Orifice):
                 zo = self.orifice_dof[el.name]
@@ -717,7 +746,7 @@ class NodalSystem:
         n = omega.shape[0]
         uniform = self._seg_nnz_uniform          # every segment has the same pattern size
         if uniform:
-            vals = np.empty((n, len(self._segments), uniform), dtype=complex)
+            vals = np.empty((n, self._seg_group.size, uniform), dtype=complex)
         else:
             vals = np.empty((n, self._seg_nnz_total), dtype=complex)
         ld = np.zeros(n, dtype=complex)
@@ -757,10 +786,8 @@ class NodalSystem:
         offs = np.array([self._pair_off[p] for p in self._pair_list], dtype=np.int64)
         from ._nodal_impl import canonical, segment_terms
         tgt, src, val = [], [], []
-        self._group_segments = [np.flatnonzero([sg.group == gi for sg in self._segments])
-                                for gi in range(len(self._lengths))]
         # each segment's local nonzeros (the pattern of its kernel) at an offset
-        nnz = np.zeros(len(self._segments), dtype=np.int64)
+        nnz = np.zeros(self._seg_group.size, dtype=np.int64)
         patterns = [self._kernels[key].nonzeros for key in self._group_keys]
         for gi, idx in enumerate(self._group_segments):
             nnz[idx] = patterns[gi][0].size
@@ -776,8 +803,8 @@ class NodalSystem:
                 continue
             nz_rows, nz_cols = patterns[gi]
             aa, bb, tt = _rotation_candidates(nz_rows, nz_cols)
-            Qs = self._rot[np.array([self._segments[k].rot for k in seg_idx])]     # (m, 14, 14)
-            dofs = np.array([self._segments[k].dofs for k in seg_idx], dtype=np.int64)
+            Qs = self._rot[self._seg_rot[seg_idx]]                                # (m, 14, 14)
+            dofs = np.ascontiguousarray(self._seg_dofs[seg_idx])
             t, s_, v, good = segment_terms(
                 aa, bb, np.ascontiguousarray(nz_rows[tt], dtype=np.int64),
                 np.ascontiguousarray(nz_cols[tt], dtype=np.int64), tt, Qs, dofs,
@@ -870,7 +897,7 @@ class NodalSystem:
         if getattr(self, "_plan", None) is None:
             from .kernel import elimination_plan
             rows, src, data = self._map
-            n_seg = len(self._segments)
+            n_seg = self._seg_group.size
             # each group's pattern size (straight pipes and bends differ)
             nnz_g = np.array([self._kernels[k].nonzeros[0].size for k in self._group_keys],
                              dtype=np.int64)
@@ -880,8 +907,7 @@ class NodalSystem:
             is_seg = src < total
             if n_seg:
                 seg = np.clip(np.searchsorted(self._seg_offset, src, side="right") - 1, 0, n_seg - 1)
-                grp = np.array([sg.group for sg in self._segments])
-                g = grp[seg]
+                g = self._seg_group[seg]
                 seg_src = base[g] + self._seg_len_idx[seg] * nnz_g[g] + (src - self._seg_offset[seg])
             else:
                 seg_src = src
@@ -1397,6 +1423,10 @@ def _distinct_lengths(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         inv[i] = len(reps) - 1
     return np.array(reps), inv
 
+
+#: the bytes of a node's inertia when it has none (a bytes comparison costs
+#: a tenth of ``ndarray.any`` on a 3x3)
+_NO_INERTIA = np.zeros((3, 3)).tobytes()
 
 #: rows of the 14-state that an end's displacements take (u, theta, zeta):
 #: ``end_rotation(R)`` is ``state_rotation(R)`` at these rows and columns
