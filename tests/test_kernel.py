@@ -505,6 +505,52 @@ def test_simd_hash_pins_the_kernel_cache():
             f"_simd.py changed: set SIMD_SOURCE_SHA256 in {mod.__name__} to {digest}")
 
 
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_sixteen_lanes_equal_eight_bit_for_bit(name):
+    """The LDL^T path compiled for 16 lanes (the same functions against a
+    second instance of the vector intrinsics) does, lane for lane, the
+    operations of the 8-lane one: equal solutions, residuals and log
+    determinants bit for bit, for two right-hand sides, with log det, at
+    complex frequencies, whatever the lanes beside a frequency (25
+    frequencies: full and partial groups of both widths)."""
+    from pipefsi.solve import kernel
+    from pipefsi.solve._kernel_impl import LANES, lane_kernels
+    sysm, w, b = _setup(name, nf=25)
+    plan, vals = sysm.elimination_plan, np.ascontiguousarray(sysm.source_values(w))
+    s = plan.ldl
+    out = {}
+    for lanes in (LANES, 2 * LANES):
+        rows = kernel._ldl_rows(plan, vals.shape[1], b.shape[2], lanes)
+        buf = np.zeros((sum(rows), lanes))
+        ends = np.cumsum([0] + rows)
+        arrays = tuple(buf[a:c] for a, c in zip(ends[:-1], ends[1:]))
+        x, res, ld = np.empty_like(b), np.empty(w.size), np.zeros(w.size, complex)
+        lane_kernels(lanes)["solve_all_ldl"](
+            vals, np.ascontiguousarray(b), x, s.perm, res, ld, True, kernel.REFINE_TOL,
+            kernel.PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li, s.Rj, s.Rk, s.Pp, s.Pt, s.src,
+            s.weights, *arrays)
+        out[lanes] = (x, res, ld)
+    for a, c in zip(out[LANES], out[2 * LANES]):
+        assert np.array_equal(a, c)
+    assert np.all(out[LANES][1] < 1e-14)
+
+
+def test_lanes_follow_the_size_of_the_work_arrays():
+    """Sixteen lanes where their work arrays fit in WIDE_LANES_BYTES (System
+    1, a short chain), eight above (a 100-element network); the workspace
+    takes that count, and work_bytes is the workspace's own size."""
+    from pipefsi.solve import kernel
+    from pipefsi.solve._kernel_impl import LANES
+    for model, lanes in ((models.chain(8), 2 * LANES), (models.network(100), LANES)):
+        sysm = NodalSystem(model, 2 * np.pi * 1000.0, stations="ends")
+        plan = sysm.elimination_plan
+        assert kernel.ldl_lanes(plan, sysm.n_sources, 1) == lanes
+        ws = kernel.LDLWorkspace(plan, sysm.n_sources, 1)
+        assert ws.lanes == lanes and ws.arrays[0].shape[1] == lanes
+        assert ws.nbytes == kernel.work_bytes(plan, 1)
+        ws.release()
+
+
 def test_chunk_shapes_are_checked():
     sysm, w, b = _setup("chain", nf=3)
     with pytest.raises(ValueError, match="frequencies"):

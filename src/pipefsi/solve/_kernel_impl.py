@@ -22,7 +22,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "7961542995f1903d09989de956b4a69781a436e08a90398e5487db225519d8cb"
+SIMD_SOURCE_SHA256 = "1a5b4da7c74b68abd1e5f9d638fe7934779d490c5c7d2f75ca941efd9ef4290f"
 
 
 @_jit
@@ -759,3 +759,46 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
             res[f] = np.inf if tiny[l] else out[l]
             if want_ld:
                 ld_out[f] = ld[l]
+
+
+#: the functions of the LDL^T path that take the lanes from :mod:`._simd`
+_LANE_FUNCTIONS = ("_ldl_factor", "_ldl_back", "_ldl_solve", "_csr_residual", "_ldl_lanes_in",
+                   "_ldl_lanes_out", "solve_all_ldl")
+_WIDE: dict = {}
+
+
+def lane_kernels(width: int):
+    """The LDL^T path's compiled functions for ``width`` lanes, as a dict
+    name -> dispatcher (``solve_all_ldl`` the entry point).
+
+    For :data:`LANES` the functions of this module; otherwise the same
+    Python functions compiled once more against
+    :func:`pipefsi.solve._simd.instance` of ``width`` lanes (their globals
+    swapped, each clone calling the other clones), each under its own name
+    (``<name>_w<width>``), so that numba caches them beside the originals.
+    The operations of each lane are the same: a frequency's solution does
+    not depend on the number of lanes (tested)."""
+    import types
+
+    from . import _simd
+    width = int(width)
+    if width == LANES:
+        return {name: globals()[name] for name in _LANE_FUNCTIONS}
+    if width not in _WIDE:
+        simd = _simd.instance(width)
+        g = dict(globals())
+        g.update({name: getattr(simd, name) for name in simd.__all__})
+        g["LANES"] = width
+        suffix = f"_w{width}"
+        clones = {}
+        for name in _LANE_FUNCTIONS:
+            f = globals()[name].py_func
+            c = types.FunctionType(f.__code__, g, f.__name__ + suffix, f.__defaults__,
+                                   f.__closure__)
+            c.__qualname__ = f.__qualname__ + suffix
+            c.__module__ = f.__module__
+            c.__doc__ = f.__doc__
+            clones[name] = _jit(c)
+        g.update(clones)                         # the clones call each other
+        _WIDE[width] = clones
+    return _WIDE[width]

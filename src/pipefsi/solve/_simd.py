@@ -47,6 +47,12 @@ Complex lanes are kept as two such values, real and imaginary parts
     Nearest integer, floor, ``copysign`` and ``2 ** n`` (integral ``n``
     in ``[-1022, 1023]``), lane-wise and exact: the pieces of the vector
     exponential and sine of the straight kernel.
+
+The lanes are eight, one AVX-512 register of doubles.  :func:`instance`
+loads this file a second time as another module with another number of
+lanes (16 for the forced response of small models, where the work arrays of
+sixteen frequencies still fit in the cache and each index of the pattern is
+read once for twice the frequencies); the docstrings say eight for short.
 """
 
 from __future__ import annotations
@@ -62,8 +68,9 @@ __all__ = ["WIDTH", "cload", "cstore", "vload", "vstore", "vsplat", "vzero", "vm
            "xneg", "vset", "vsel_lt", "vsel_le", "vsel_ge", "vsel_ne", "vrint", "vfloor",
            "vcopysign", "vpow2"]
 
-#: lanes of one vector value
-WIDTH = 8
+#: lanes of one vector value (``_LANES`` is set by :func:`instance` in the
+#: namespace of another instance before this code runs)
+WIDTH = int(globals().get("_LANES", 8))
 _V = ir.VectorType(ir.DoubleType(), WIDTH)
 #: LLVM fast-math flags of the arithmetic: contraction into FMA, but not
 #: "fast" (it also assumes no NaN and no inf, and let LLVM delete the
@@ -76,7 +83,7 @@ class Vec8Type(types.Type):
     """numba type of eight float64 lanes held as one LLVM vector."""
 
     def __init__(self):
-        super().__init__(name="vec8")
+        super().__init__(name=f"vec{WIDTH}")
 
 
 vec8 = Vec8Type()
@@ -455,3 +462,26 @@ def vpow2(typingctx, n):
         k = builder.shl(k, ir.Constant(i64v, [52] * WIDTH))
         return builder.bitcast(k, _V)
     return vec8(n), codegen
+
+
+_INSTANCES: dict = {}
+
+
+def instance(width: int):
+    """This module with ``width`` lanes (``WIDTH``): for 8 the module
+    itself, otherwise the same code loaded once more as the module
+    ``pipefsi.solve._simd<width>``, with its own vector type and intrinsics."""
+    import importlib.util
+    import sys
+    width = int(width)
+    if width == WIDTH:
+        return sys.modules[__name__]
+    if width not in _INSTANCES:
+        name = f"{__name__}{width}"
+        spec = importlib.util.spec_from_file_location(name, __file__)
+        mod = importlib.util.module_from_spec(spec)
+        mod._LANES = width
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        _INSTANCES[width] = mod
+    return _INSTANCES[width]

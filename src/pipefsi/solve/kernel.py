@@ -44,7 +44,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 __all__ = ["EliminationPlan", "SparseLDLPlan", "elimination_plan", "clear_plan_cache",
-           "LDLWorkspace", "solve_chunk", "multiply", "work_bytes"]
+           "LDLWorkspace", "ldl_lanes", "solve_chunk", "multiply", "work_bytes"]
 
 
 @dataclass(frozen=True)
@@ -425,6 +425,33 @@ def _fewer_flops_order(R, C, q, size: int):
 #: largest assembled ``K`` [bytes, all lanes] that the LDL^T path keeps for
 #: the residual; a larger one is summed again from its terms there
 KEEP_K_BYTES = 4 * 2 ** 20
+#: largest work arrays [bytes] at sixteen lanes for which the LDL^T path runs
+#: sixteen frequencies side by side instead of eight: each index of the
+#: pattern is then read once for twice the frequencies, while the arrays
+#: still stay in cache (solves 1.1-1.5 times faster on System 1 and a
+#: 10-element chain, 185 and 554 KB; no gain at 1.7 MB, 30 elements, and
+#: 7 % slower at 5.6 MB, 100 elements: measured in one process, the two
+#: kernels alternating)
+WIDE_LANES_BYTES = 2 ** 20
+
+
+def _ldl_rows(plan: "EliminationPlan", n_src: int, k: int, lanes: int) -> list[int]:
+    """Rows of the LDL^T path's work arrays (:class:`LDLWorkspace`): ``K``
+    (none above :data:`KEEP_K_BYTES`), ``L``, ``D^-1``, ``D``, the work
+    vector, the source values, right-hand sides, solutions and residuals
+    (two rows per complex entry), and the row sums."""
+    s, n = plan.ldl, plan.size
+    keep = s.Ai.size if 16 * lanes * s.Ai.size <= KEEP_K_BYTES else 0
+    return [2 * m for m in (keep, s.Li.size, n, n, n, n_src, n * k, n * k, n * k)] + [n]
+
+
+def ldl_lanes(plan: "EliminationPlan", n_src: int, k: int) -> int:
+    """Frequencies that the LDL^T path factorises side by side for ``plan``:
+    sixteen where their work arrays fit in :data:`WIDE_LANES_BYTES`, else
+    eight (:data:`~pipefsi.solve._kernel_impl.LANES`)."""
+    from ._kernel_impl import LANES
+    wide = 2 * LANES
+    return wide if 8 * wide * sum(_ldl_rows(plan, n_src, k, wide)) <= WIDE_LANES_BYTES else LANES
 #: relative residual above which the LDL^T path refines a solution once
 REFINE_TOL = 1e-14
 #: a pivot at most this times the sum of ``|re| + |im|`` over its row of ``K``
@@ -437,7 +464,7 @@ PIVOT_TOL = 1e-13
 class LDLWorkspace:
     """Work arrays of the LDL^T path of :func:`solve_chunk`, reused from chunk to chunk.
 
-    The factor of :data:`~pipefsi.solve._kernel_impl.LANES` frequencies and
+    The factor of :attr:`lanes` frequencies (:func:`ldl_lanes`) and
     its lane arrays depend on the plan, the number of source values and the
     right-hand sides per frequency, not on the chunk's length: one
     workspace serves every chunk of a sweep (a fresh factor for every chunk
@@ -455,27 +482,25 @@ class LDLWorkspace:
 
     Attributes
     ----------
+    lanes : int
+        Frequencies factorised side by side (:func:`ldl_lanes`).
     arrays : tuple of ndarray
         ``K`` (no rows when above :data:`KEEP_K_BYTES`), ``L``, ``D^-1``,
         ``D``, the work vector, the source values, the right-hand sides,
-        solutions and residuals as ``(2 * entries, LANES)`` floats, and the
-        row sums ``(size, LANES)``.
+        solutions and residuals as ``(2 * entries, lanes)`` floats, and the
+        row sums ``(size, lanes)``.
     nbytes : int
     """
 
     def __init__(self, plan: EliminationPlan, n_src: int, k: int):
-        from ._kernel_impl import LANES
         if plan.ldl is None:
             raise ValueError("LDLWorkspace: the plan has no LDL^T part (K is not symmetric)")
-        s = plan.ldl
-        n = plan.size
         from . import buffers
         self.plan, self.n_src, self.k = plan, int(n_src), int(k)
-
-        keep = s.Ai.size if 16 * LANES * s.Ai.size <= KEEP_K_BYTES else 0
-        rows = [2 * m for m in (keep, s.Li.size, n, n, n, self.n_src, n * k, n * k, n * k)] + [n]
+        self.lanes = ldl_lanes(plan, self.n_src, self.k)
+        rows = _ldl_rows(plan, self.n_src, self.k, self.lanes)
         # one zeroed buffer, cut into the arrays
-        self._buffer = buffers.take((sum(rows), LANES), float)
+        self._buffer = buffers.take((sum(rows), self.lanes), float)
         self._buffer[...] = 0.0
         ends = np.cumsum([0] + rows)
         self.arrays = tuple(self._buffer[a:b] for a, b in zip(ends[:-1], ends[1:]))
@@ -530,7 +555,7 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         Relative residual (``inf`` where the solution is not finite).
     logdet : (n,) complex, only with ``logdet``
     """
-    from ._kernel_impl import solve_all, solve_all_ldl
+    from ._kernel_impl import lane_kernels, solve_all
     n, size, k = b.shape
     if np.shape(values)[0] != n or size != plan.size:
         raise ValueError(f"solve_chunk: {np.shape(values)[0]} frequencies of source values and "
@@ -551,6 +576,7 @@ def solve_chunk(plan: EliminationPlan, values: np.ndarray, b: np.ndarray, *,
         s = plan.ldl
         if workspace is None or not workspace.fits(plan, values.shape[1], k):
             workspace = LDLWorkspace(plan, values.shape[1], k)
+        solve_all_ldl = lane_kernels(workspace.lanes)["solve_all_ldl"]
         solve_all_ldl(values, np.ascontiguousarray(b, dtype=complex), x, s.perm, res, ld,
                       bool(logdet), REFINE_TOL, PIVOT_TOL, s.Ap, s.Ai, s.qptr, s.Lp, s.Li,
                       s.Rj, s.Rk, s.Pp, s.Pt, s.src, s.weights, *workspace.arrays)
@@ -574,19 +600,18 @@ def work_bytes(plan: EliminationPlan, k: int = 1, *, pivoting: bool | None = Non
     """Work memory of :func:`solve_chunk` beyond its arguments and results [bytes].
 
     The block path keeps the factors and an unfactorised copy of one
-    frequency; the LDL^T path, of :data:`~pipefsi.solve._kernel_impl.LANES`
-    frequencies: ``K``, its factor, the source values, right-hand sides,
-    solutions and residuals.
+    frequency; the LDL^T path, of :func:`ldl_lanes` frequencies: its
+    :class:`LDLWorkspace` (``K``, its factor, the source values, right-hand
+    sides, solutions and residuals).
     """
     if pivoting is None:
         pivoting = plan.ldl is None
     if pivoting:
         return 2 * 16 * plan.flat_size + 16 * 3 * plan.size * max(k, 1)
-    from ._kernel_impl import LANES
-    s = plan.ldl
     n_src = int(plan.scatter_src.max()) + 1 if plan.scatter_src.size else 0
-    entries = s.Ai.size + s.Li.size + 4 * plan.size + n_src + 3 * plan.size * max(k, 1)
-    return 16 * LANES * entries
+    k = max(k, 1)
+    lanes = ldl_lanes(plan, n_src, k)
+    return 8 * lanes * sum(_ldl_rows(plan, n_src, k, lanes))
 
 
 def multiply(plan: EliminationPlan, values: np.ndarray, x: np.ndarray) -> np.ndarray:
