@@ -618,8 +618,11 @@ class Bench:
         self.log(f"  loops / tree ({PAIRED_ROUNDS} alternating rounds, {n} f): "
                  f"{best['loops:100'] * 1e6:.3g} / {best['tree:100'] * 1e6:.3g} µs per "
                  f"element-frequency = {best['loops:100'] / best['tree:100']:.3f}")
+        work = {case: factor_work(case) for case in best}
+        self.log("  factor multiply-adds per element-frequency: " + ", ".join(
+            f"{c} {w:.0f}" for c, w in work.items()))
         return dict(loops=best["loops:100"], tree=best["tree:100"], rounds=PAIRED_ROUNDS,
-                    nfreq=n, ref=R)
+                    nfreq=n, ref=R, work_loops=work["loops:100"], work_tree=work["tree:100"])
 
     def naive(self, new_frf):
         import naive
@@ -784,6 +787,18 @@ class Bench:
             self.log(f"  profile {name}: {total:.2f} s under cProfile; "
                      + "; ".join(f"{a} {c:.2f} s" for a, _, _, c in top[:4]))
         return out
+
+
+def factor_work(case: str) -> float:
+    """Complex multiply-adds of the forced response's ``L D L^T`` per element
+    and frequency (``sum c (c + 1) / 2`` over the columns of ``L``, ``c``
+    the column's entries below the diagonal): the work of the factor,
+    independent of the machine (a loop's fill-in shows here)."""
+    from pipefsi.solve.nodal import NodalSystem
+    model = cached_case(case, ROOT)[0]
+    ldl = NodalSystem(model, 2 * np.pi * F_MAX, stations="ends").elimination_plan.ldl
+    c = np.diff(ldl.Lp)
+    return float((c * (c + 1) // 2).sum()) / len(model.elements)
 
 
 def _frf_call(case: str, nf: int):
@@ -979,10 +994,14 @@ class Report:
             how = (f"best of {pr['rounds']} alternating rounds of {pr['nfreq']} frequencies"
                    if pr else "the throughput runs of sec. 3")
             why = self.loaded(pr.get("ref")) if pr else ""
+            fill = (f"; the factor's multiply-adds per element-frequency: loops "
+                    f"{pr['work_loops']:.0f}, tree {pr['work_tree']:.0f} "
+                    f"({pr['work_loops'] / pr['work_tree']:.2f}×: the fill-in of the loops, "
+                    "which no elimination order avoids)" if pr and pr.get("work_tree") else "")
             add("loops as fast as trees (µs per element-frequency, loops / tree, ~100 el.)",
                 "≤ 1.25", a / b, "", a / b <= 1.25 and not why,
                 note=why + f"loops {a * 1e6:.3g} µs, tree {b * 1e6:.3g} µs, {how} (criterion of "
-                     "this benchmark: within 25 %)")
+                     "this benchmark: within 25 %)" + fill)
         lin = self.linearity()
         if len(lin) >= 2:
             m = [x["marginal"] for x in lin]
