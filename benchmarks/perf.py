@@ -1397,8 +1397,8 @@ re-run the benchmark.
   `|λ| h ≤ 3`, joined by halving: no growing exponential is formed), point
   components their polynomial terms. `K(ω)` is complex symmetric and is
   factorised by a sparse `L D Lᵀ` compiled with numba, eight frequencies
-  side by side as one SIMD value per real or imaginary part
-  (`solve/_simd.py`; the block order or reverse Cuthill–McKee, whichever
+  (sixteen for a small model) side by side as SIMD values per real or
+  imaginary part (`solve/_simd.py`; the block order or reverse Cuthill–McKee, whichever
   factor is cheaper; the factor's pattern found once),
   the same path for chains, trees and loops, every solution checked by its
   residual (refined once, or solved again with pivoting where needed). The
