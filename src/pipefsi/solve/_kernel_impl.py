@@ -617,7 +617,11 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
     stored = Kc.shape[0] > 0
     z = vzero()
     rv[:, :] = bv
+    ri_r, ri_i, xi_r, xi_i = z, z, z, z
     for i in range(n):
+        if k == 1:                   # r_i in registers over its row; r_j, j > i, in memory
+            ri_r, ri_i = cload(rv, i)
+            xi_r, xi_i = cload(xc, i)
         for q in range(Ap[i], Ap[i + 1]):
             j = Ai[q]
             if stored:
@@ -630,6 +634,14 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
                     sr, si = cload(Vc, src[t])
                     kr = kr + wt * sr
                     km = km + wt * si
+            if k == 1:
+                ur, ui = cload(xc, j)
+                ri_r = (ri_r - kr * ur) + km * ui
+                ri_i = (ri_i - kr * ui) - km * ur
+                if j != i:
+                    cr, ci = cload(rv, j)
+                    cstore(rv, j, (cr - kr * xi_r) + km * xi_i, (ci - kr * xi_i) - km * xi_r)
+                continue
             for c in range(k):
                 ic = i * k + c
                 jc = j * k + c
@@ -640,6 +652,8 @@ def _csr_residual(Kc, Ap, Ai, qptr, src, w, Vc, xc, bv, rv, k, knorm, out):
                     ur, ui = cload(xc, ic)
                     cr, ci = cload(rv, jc)
                     cstore(rv, jc, cr - (kr * ur - km * ui), ci - (kr * ui + km * ur))
+        if k == 1:
+            cstore(rv, i, ri_r, ri_i)
     num = vzero()
     xmax = vzero()
     bmax = vzero()
