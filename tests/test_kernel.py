@@ -535,6 +535,45 @@ def test_sixteen_lanes_equal_eight_bit_for_bit(name):
     assert np.all(out[LANES][1] < 1e-14)
 
 
+def test_lane_instances_are_built_once_whatever_the_threads(monkeypatch):
+    """Threads that ask at once for the kernels of a new lane count get one
+    set of clones, bound to one instance of the intrinsics, loaded once (a
+    race once gave each thread its own module, the clones bound to one that
+    sys.modules no longer held); an instance asked for another width hands
+    the canonical module's instance.  Width 4 is used by nothing else (the
+    clones are only compiled when called, which this test does not do)."""
+    import sys
+    import threading
+
+    from pipefsi.solve import _kernel_impl as impl
+    from pipefsi.solve import _simd
+    loads = []
+    real_load = _simd._load
+
+    def counting_load(width):
+        loads.append(width)
+        return real_load(width)
+    monkeypatch.setattr(_simd, "_load", counting_load)
+    monkeypatch.setattr(_simd, "_INSTANCES", {})
+    monkeypatch.setattr(impl, "_WIDE", {})
+    gate = threading.Barrier(4)
+    got = []
+
+    def ask():
+        gate.wait()
+        got.append(impl.lane_kernels(4))
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert loads == [4] and all(g is got[0] for g in got)
+    four = sys.modules["pipefsi.solve._simd4"]
+    assert four is _simd.instance(4) and four.WIDTH == 4
+    assert four.instance(8) is _simd and four.instance(4) is four
+    assert got[0]["solve_all_ldl"].py_func.__globals__["vload"] is four.vload
+
+
 def test_lanes_follow_the_size_of_the_work_arrays():
     """Sixteen lanes where their work arrays fit in WIDE_LANES_BYTES (System
     1, a short chain), eight above (a 100-element network); the workspace

@@ -38,7 +38,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True)
 #: SHA-256 of ``solve/_simd.py``: numba keys this module's cache on this
 #: file only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "1a5b4da7c74b68abd1e5f9d638fe7934779d490c5c7d2f75ca941efd9ef4290f"
+SIMD_SOURCE_SHA256 = "887e4d0d2c4ace9b9f119855e454a77d49358554d24519abae21dd1ba5af763b"
 
 _SINHC = np.array([1.0 / math.factorial(2 * k + 1) for k in range(6)])
 _FACT = np.array([1.0 / math.factorial(2 * k + 1) for k in range(16)])

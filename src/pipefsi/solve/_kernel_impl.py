@@ -7,6 +7,8 @@ block at ``o`` has entry ``(r, c)`` at ``o + r * m + c``.
 
 from __future__ import annotations
 
+import threading
+
 import numba as nb
 import numpy as np
 
@@ -22,7 +24,7 @@ _jit = nb.njit(cache=True, error_model="numpy", nogil=True,
 #: SHA-256 of ``_simd.py``: numba keys this module's cache on this file
 #: only, so a change to the vector intrinsics must change this file too
 #: (tests/test_kernel.py checks the hash)
-SIMD_SOURCE_SHA256 = "1a5b4da7c74b68abd1e5f9d638fe7934779d490c5c7d2f75ca941efd9ef4290f"
+SIMD_SOURCE_SHA256 = "887e4d0d2c4ace9b9f119855e454a77d49358554d24519abae21dd1ba5af763b"
 
 
 @_jit
@@ -779,6 +781,7 @@ def solve_all_ldl(values, b, x, perm, res, ld_out, want_ld, refine_tol, pivot_to
 _LANE_FUNCTIONS = ("_ldl_factor", "_ldl_back", "_ldl_solve", "_csr_residual", "_ldl_lanes_in",
                    "_ldl_lanes_out", "solve_all_ldl")
 _WIDE: dict = {}
+_WIDE_LOCK = threading.Lock()
 
 
 def lane_kernels(width: int):
@@ -792,27 +795,32 @@ def lane_kernels(width: int):
     (``<name>_w<width>``), so that numba caches them beside the originals.
     The operations of each lane are the same: a frequency's solution does
     not depend on the number of lanes (tested)."""
-    import types
-
-    from . import _simd
     width = int(width)
     if width == LANES:
         return {name: globals()[name] for name in _LANE_FUNCTIONS}
-    if width not in _WIDE:
-        simd = _simd.instance(width)
-        g = dict(globals())
-        g.update({name: getattr(simd, name) for name in simd.__all__})
-        g["LANES"] = width
-        suffix = f"_w{width}"
-        clones = {}
-        for name in _LANE_FUNCTIONS:
-            f = globals()[name].py_func
-            c = types.FunctionType(f.__code__, g, f.__name__ + suffix, f.__defaults__,
-                                   f.__closure__)
-            c.__qualname__ = f.__qualname__ + suffix
-            c.__module__ = f.__module__
-            c.__doc__ = f.__doc__
-            clones[name] = _jit(c)
-        g.update(clones)                         # the clones call each other
-        _WIDE[width] = clones
-    return _WIDE[width]
+    with _WIDE_LOCK:                              # one set of clones per width, whatever the threads
+        return _WIDE[width] if width in _WIDE else _clone_lane_kernels(width)
+
+
+def _clone_lane_kernels(width: int) -> dict:
+    """The clones of :func:`lane_kernels` for ``width`` lanes (called once per width)."""
+    import types
+
+    from . import _simd
+    simd = _simd.instance(width)
+    g = dict(globals())
+    g.update({name: getattr(simd, name) for name in simd.__all__})
+    g["LANES"] = width
+    suffix = f"_w{width}"
+    clones = {}
+    for name in _LANE_FUNCTIONS:
+        f = globals()[name].py_func
+        c = types.FunctionType(f.__code__, g, f.__name__ + suffix, f.__defaults__,
+                               f.__closure__)
+        c.__qualname__ = f.__qualname__ + suffix
+        c.__module__ = f.__module__
+        c.__doc__ = f.__doc__
+        clones[name] = _jit(c)
+    g.update(clones)                             # the clones call each other
+    _WIDE[width] = clones
+    return clones

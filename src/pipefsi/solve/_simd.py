@@ -58,6 +58,7 @@ read once for twice the frequencies); the docstrings say eight for short.
 from __future__ import annotations
 
 import operator
+import threading
 
 from llvmlite import ir
 from numba import types
@@ -465,23 +466,39 @@ def vpow2(typingctx, n):
 
 
 _INSTANCES: dict = {}
+_LOCK = threading.Lock()
+#: the module that keeps the instances (this one, unless this is an instance)
+_CANONICAL = globals().get("_CANONICAL", __name__)
 
 
 def instance(width: int):
     """This module with ``width`` lanes (``WIDTH``): for 8 the module
     itself, otherwise the same code loaded once more as the module
     ``pipefsi.solve._simd<width>``, with its own vector type and intrinsics."""
-    import importlib.util
     import sys
     width = int(width)
     if width == WIDTH:
         return sys.modules[__name__]
-    if width not in _INSTANCES:
-        name = f"{__name__}{width}"
-        spec = importlib.util.spec_from_file_location(name, __file__)
-        mod = importlib.util.module_from_spec(spec)
-        mod._LANES = width
-        sys.modules[name] = mod
+    if _CANONICAL != __name__:                   # asked of an instance: the canonical one keeps them
+        return sys.modules[_CANONICAL].instance(width)
+    with _LOCK:                                  # one instance per width, whatever the threads
+        if width not in _INSTANCES:
+            _INSTANCES[width] = _load(width)
+        return _INSTANCES[width]
+
+
+def _load(width: int):
+    """This file executed once more as the module of ``width`` lanes."""
+    import importlib.util
+    import sys
+    name = f"{__name__}{width}"
+    spec = importlib.util.spec_from_file_location(name, __file__)
+    mod = importlib.util.module_from_spec(spec)
+    mod._LANES, mod._CANONICAL = width, __name__
+    sys.modules[name] = mod              # numba finds the module of its vector type by name
+    try:
         spec.loader.exec_module(mod)
-        _INSTANCES[width] = mod
-    return _INSTANCES[width]
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return mod

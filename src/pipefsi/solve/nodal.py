@@ -547,15 +547,15 @@ class NodalSystem:
     def _build_segments(self) -> None:
         """The line segments between consecutive points of every line element
         (its two ends, and the interior node): per segment its section group,
-        start distance and length, its 14 unknowns (-1 where restrained) and
-        its end rotation, as arrays (:attr:`_seg_group`, :attr:`_seg_s0`,
-        :attr:`_seg_len`, :attr:`_seg_dofs`, :attr:`_seg_rot`)."""
+        length, its 14 unknowns (-1 where restrained) and
+        its end rotation, as arrays (:attr:`_seg_group`, :attr:`_seg_len`,
+        :attr:`_seg_dofs`, :attr:`_seg_rot`)."""
         model = self.model
         self._group_keys: list[tuple] = []
         group_index: dict[tuple, int] = {}
         rots: dict[tuple, int] = {}
         rot_list: list[np.ndarray] = []
-        names, groups, s0s, lens, rot_idx, d0s, d1s, z0s, z1s = ([] for _ in range(9))
+        groups, lens, rot_idx, d0s, d1s, z0s, z1s = ([] for _ in range(7))
         for el in model.elements:
             if not isinstance(el, Pipe):
                 continue
@@ -586,19 +586,15 @@ class NodalSystem:
                     Q2[:N_END, :N_END] = ends[j]
                     Q2[N_END:, N_END:] = ends[j + 1]
                     rot_list.append(Q2)
-                names.append(el.name)
                 groups.append(gi)
-                s0s.append(s0)
                 lens.append(s1 - s0)
                 rot_idx.append(r)
                 d0s.append(d0)
                 d1s.append(d1)
                 z0s.append(z0)
                 z1s.append(z1)
-        n = len(names)
-        self._seg_element = names
+        n = len(groups)
         self._seg_group = np.array(groups, dtype=np.int64)
-        self._seg_s0 = np.array(s0s, dtype=float)
         self._seg_len = np.array(lens, dtype=float)
         self._seg_rot = np.array(rot_idx, dtype=np.int64)
         D = np.empty((n, 2 * N_END), dtype=np.int64)
