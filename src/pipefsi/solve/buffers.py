@@ -10,6 +10,9 @@ earlier call gave back (:func:`give`) when one is large enough; at most
 :data:`POOL_BYTES` are kept, and an array larger than a quarter of that is
 never pooled (a large network's chunks amortise their allocation).
 
+Every buffer starts on an :data:`ALIGN`-byte boundary (malloc gives 16):
+a row of eight doubles of the LDL^T lanes is then one cache line.
+
 A buffer is owned by whoever took it until it is given back: two users
 never share one, whatever the threads or nested generators.
 """
@@ -25,9 +28,9 @@ __all__ = ["ALIGN", "POOL_BYTES", "take", "give", "clear"]
 
 #: bytes of free buffers kept between calls
 POOL_BYTES = 32 * 2 ** 20
-#: alignment of every pooled buffer [bytes]: one cache line, and one
-#: AVX-512 vector of 8 doubles (a lane array's rows are 8 doubles; rows
-#: that straddled two cache lines cost a fifth of a large network's solve)
+#: alignment of every buffer [bytes]: one cache line, and one AVX-512
+#: vector of 8 doubles (a lane array's rows are 8 doubles; rows that
+#: straddled two cache lines cost a sixth of a forced response's time)
 ALIGN = 64
 
 _LOCK = threading.Lock()
