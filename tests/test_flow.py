@@ -313,8 +313,8 @@ def test_bad_flow_input_is_refused_clearly():
     loads(free + "mean_velocity = 8.0\n")        # B is the outlet: it may move (a free jet)
     with pytest.raises(ModelError, match=r"node 'B'.*enters the network here, with uz free"):
         loads(free + "mean_velocity = -8.0\n")   # the flow enters at B
-    with pytest.raises(ModelError, match="not supported on a bend"):
-        Bend("B1", "A", "B", SEC, center=(1.0, 0.0, 0.0), mean_velocity=2.0)
+    # a bend takes a mean flow (docs/flow.md#bends; tests/test_flow_bends.py)
+    assert Bend("B1", "A", "B", SEC, center=(1.0, 0.0, 0.0), mean_velocity=2.0).mean_velocity == 2.0
     with pytest.warns(RangeWarning, match="usual range"):
         fast = loads(_FILE + "mean_velocity = 2000.0\n")
     with pytest.raises(ModelError, match="wave speed"):

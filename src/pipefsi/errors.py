@@ -5,6 +5,8 @@
 ``SolverError`` means a numerical method could not deliver a verified answer.
 ``RangeWarning`` flags a value that is allowed but outside the usual
 physical range (:mod:`pipefsi.schema` gives the ranges and their reasons).
+``SteadyStateWarning`` flags a node where the steady forces of a mean flow
+do not balance the way the model assumes (docs/flow.md#bends).
 ``OutputError`` means a result could not be written (a full disk, ...)
 after computing had started; the command line exits with status 1.
 ``MemoryEstimateError`` means a solve was refused before it started because
@@ -14,7 +16,7 @@ its estimated memory exceeds what the machine has (exit status 2).
 from __future__ import annotations
 
 __all__ = ["PipefsiError", "ModelError", "SolverError", "OutputError", "MemoryEstimateError",
-           "PipefsiWarning", "RangeWarning"]
+           "PipefsiWarning", "RangeWarning", "SteadyStateWarning"]
 
 
 class PipefsiError(Exception):
@@ -55,4 +57,15 @@ class RangeWarning(PipefsiWarning):
     For example a Poisson ratio above 0.5, impossible for an isotropic solid
     but possible for a fibre- or wire-reinforced hose wall.  The message
     names the item and key, the range and its reason.
+    """
+
+
+class SteadyStateWarning(PipefsiWarning):
+    """The steady forces of a mean flow do not balance at a node as the model assumes.
+
+    A bend with mean flow is linearised about its membrane steady state, in
+    which its wall carries the turning flow's thrust as tension; that needs
+    the thrust carried on at its end nodes, by a support or by the steady
+    tension of the lines there (docs/flow.md#bends).  The message names the
+    node, the unbalanced force and the remedies.
     """

@@ -287,10 +287,13 @@ class Bend(Pipe):
         Mean gauge pressure [Pa] for the pressure correction of the rules
         (keyword only); in a bend it enters nothing else (docs/flow.md).
     mean_velocity : float, optional
-        Must be 0: mean flow in a bend is not supported (docs/flow.md).
+        Mean velocity of the liquid along the arc [m/s] (keyword only): the
+        bend is linearised about its membrane steady state, whose wall
+        carries the turning flow's thrust as the tension
+        ``mean_pressure Af + rho_f Af V^2`` (docs/flow.md#bends).
     mean_tension, axial_restraint
-        Must be absent (0, None): the static axial force of a curved pipe
-        is not modelled (docs/flow.md#pressurisation-and-tension).
+        Must be absent (0, None): a bend's steady wall force is not given
+        but follows from the flow (docs/flow.md#bends).
     """
 
     center: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -300,17 +303,11 @@ class Bend(Pipe):
     def __post_init__(self) -> None:
         super().__post_init__()
         o = f"element '{self.name}'"
-        if self.mean_velocity != 0.0:
-            raise ModelError(f"{o}: 'mean_velocity' is not supported on a bend (the flow terms "
-                             "of a curved pipe need the steady force of the turning flow, from "
-                             "a static analysis of the network, which is not implemented; "
-                             "docs/flow.md#bends); model the bend at rest, or as straight pipes "
-                             "whose corner node holds ux, uy, uz")
         for key, absent in (("mean_tension", 0.0), ("axial_restraint", None)):
             if getattr(self, key) != absent:
-                raise ModelError(f"{o}: '{key}' is not supported on a bend (the static axial "
-                                 "force of a curved pipe is not modelled; "
-                                 "docs/flow.md#pressurisation-and-tension)")
+                raise ModelError(f"{o}: '{key}' is not supported on a bend (its steady wall "
+                                 "force is not given but follows from the flow, p Af + "
+                                 "rho_f Af V^2; docs/flow.md#bends)")
         try:
             c = tuple(float(x) for x in self.center)
         except (TypeError, ValueError):
@@ -379,6 +376,7 @@ class Model:
         self._velocities = self._balanced_velocities()
         self._frames: dict[str, np.ndarray] = {}       # a straight element's frame, once
         self._lengths: dict[str, float] = {}           # each element's length, once
+        self._check_bend_steady_states()
 
     # ------------------------------------------------------------------ access
     @property
@@ -803,10 +801,6 @@ class Model:
                 continue
             Qe = 0.0 if abs(Qe) <= 1e-12 * scale else float(Qe)
             V = Qe / el.section.fluid_area
-            if V != 0.0 and isinstance(el, Bend):
-                raise ModelError(f"element '{el.name}': the mean inflows give this bend a mean "
-                                 f"flow of {Qe:.4g} m^3/s; mean flow in a bend is not supported "
-                                 "(docs/flow.md#bends)")
             out[el.name] = schema.check_value(f"element '{el.name}'", schema.parameter(
                 "pipe", "mean_velocity"), V, "mean_velocity (from the mean inflows)")
         for nd in self._nodes.values():
@@ -881,6 +875,71 @@ class Model:
                                  "no effect; remove one of them")
             if n_ends == 1:
                 self._validate_flow_end(nd, self._elements[self.ends(nd.name)[0][0]])
+
+    def steady_combined_force(self, element: str) -> float:
+        """Steady combined force ``T_wall - p Af - rho_f Af V^2`` [N] of line element ``element``.
+
+        The wall's steady tension less the liquid's pressure force and
+        momentum flux (Païdoussis 1998, vol. 1, sec. 6.2: ``Pi_0``): for a
+        straight line ``T_e - rho_f Af V^2`` (:meth:`effective_tension`); for a
+        bend with flow 0, its membrane steady state (docs/flow.md#bends); for a
+        bend at rest ``-p Af`` (its wall is taken to carry no steady force).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
+        el = self.element(element)
+        if not isinstance(el, Pipe):
+            raise ModelError(f"element '{element}': an orifice has no combined force")
+        V = self.mean_velocity(element)
+        Af = el.section.fluid_area
+        if isinstance(el, Bend):
+            return 0.0 if V != 0.0 else -el.mean_pressure * Af
+        return self.effective_tension(element) - self.fluid.density * Af * V ** 2
+
+    def _check_bend_steady_states(self) -> None:
+        """Refuse a bend with flow ending at a free outlet; warn where the steady
+        combined forces at a free end node of such a bend do not balance
+        (:class:`~pipefsi.errors.SteadyStateWarning`, docs/flow.md#bends)."""
+        for el in self._elements.values():
+            if not isinstance(el, Bend) or self.mean_velocity(el.name) == 0.0:
+                continue
+            for node in (el.start, el.end):
+                nd = self._nodes[node]
+                if {"ux", "uy", "uz"} <= set(nd.fixed):
+                    continue                              # the support takes the thrust
+                ends = self.ends(node)
+                if len(ends) == 1:
+                    raise ModelError(
+                        f"node '{node}': bend '{el.name}' carries a mean flow out of the network "
+                        "here, and ux, uy, uz are not all fixed; the jet's thrust would bend it "
+                        "in the steady state, which is not modelled (docs/flow.md#bends): fix "
+                        "ux, uy and uz here, or end the line with a straight pipe")
+                if any(not isinstance(self._elements[n], Pipe) for n, _ in ends):
+                    continue                              # an orifice: its steady force is not modelled
+                total = np.zeros(3)
+                for name, sign in ends:
+                    s = 0.0 if sign > 0 else self.length(name)
+                    outward = sign * self.frame(name, s)[:, 2]   # into the element, away from the node
+                    total += self.steady_combined_force(name) * outward
+                Af = el.section.fluid_area
+                thrust = (el.mean_pressure * Af
+                          + self.fluid.density * Af * self.mean_velocity(el.name) ** 2)
+                if np.linalg.norm(total) > 1e-6 * thrust:
+                    import warnings
+                    from .errors import SteadyStateWarning
+                    warnings.warn(SteadyStateWarning(
+                        f"node '{node}': bend '{el.name}' is modelled about its membrane steady "
+                        f"state (wall tension p Af + rho_f Af V^2 = {thrust:.4g} N), but the "
+                        "steady combined forces T_wall - p Af - rho_f Af V^2 of the lines here "
+                        f"leave {np.linalg.norm(total):.4g} N unbalanced (docs/flow.md#bends); "
+                        "fix ux, uy, uz here, or give the straight lines here the effective "
+                        "tension rho_f Af V^2 ('mean_tension')"), stacklevel=3)
 
     def _validate_flow_end(self, nd: "Node", el, velocity: float | None = None) -> None:
         """An inlet of an element with flow must hold its translations (docs/flow.md#ends).

@@ -46,7 +46,7 @@ from ..state import N_STATE
 from .straight import LineProperties, bound_frequencies, system_matrix
 
 __all__ = ["IN_PLANE", "OUT_OF_PLANE", "BEND_END_BLOCKS", "bend_properties",
-           "bend_system_matrix", "bend_field_matrices", "bend_max_wavenumber",
+           "add_curvature", "bend_system_matrix", "bend_field_matrices", "bend_max_wavenumber",
            "ry_rotation", "expm_batch", "state_scales", "arc_angle",
            "flexibility_characteristic", "flexibility_factor"]
 
@@ -71,6 +71,27 @@ def bend_properties(p: LineProperties, flexibility: float) -> LineProperties:
     return dataclasses.replace(p, EI=p.EI / flexibility)
 
 
+def add_curvature(A: np.ndarray, curvature: float) -> np.ndarray:
+    """Add the rotating frame's terms ``-Omega x v`` of ``u, theta, F, M`` to ``A`` in place.
+
+    Parameters
+    ----------
+    A : (n, 14, 14) complex
+        A straight line's ``A(omega)`` whose relations hold for the global
+        derivatives of the vectors (module docstring).
+    curvature : float
+        ``1/R`` [1/m].
+
+    Returns
+    -------
+    (n, 14, 14) complex
+        ``A`` itself.
+    """
+    for i, j, sgn in _CURVATURE:
+        A[:, i, j] += sgn * curvature
+    return A
+
+
 def bend_system_matrix(p: LineProperties, curvature: float, omega: np.ndarray) -> np.ndarray:
     """The local ``A(omega)`` of a bend, shape ``(n, 14, 14)``.
 
@@ -84,10 +105,7 @@ def bend_system_matrix(p: LineProperties, curvature: float, omega: np.ndarray) -
     omega : (n,) array
         Angular frequencies [rad/s], complex allowed.
     """
-    A = system_matrix(p, omega)
-    for i, j, sgn in _CURVATURE:
-        A[:, i, j] += sgn * curvature
-    return A
+    return add_curvature(system_matrix(p, omega), curvature)
 
 
 # Pade [13/13] coefficients and the 1-norm bound theta_13 of Higham (2005),

@@ -67,7 +67,7 @@ import dataclasses
 import numpy as np
 
 from ..state import N_STATE
-from .bend import expm_batch, state_scales
+from .bend import IN_PLANE, OUT_OF_PLANE, add_curvature, expm_batch, state_scales
 from .stiffness import END_ORDER, END_SIGN, doublings, negative_count
 from .straight import BLOCKS, LineProperties, bound_frequencies, womersley_density
 
@@ -114,8 +114,8 @@ def effective_tension(section, mean_pressure: float, mean_tension: float,
 
 
 def flow_system_matrix(p: LineProperties, V: float, omega: np.ndarray, *,
-                       tension: float = 0.0) -> np.ndarray:
-    """The local ``A(omega)`` of ``dS/dz = A S`` with mean velocity ``V`` [m/s], ``(n, 14, 14)``.
+                       tension: float = 0.0, curvature: float = 0.0) -> np.ndarray:
+    """The local ``A(omega)`` of ``dS/ds = A S`` with mean velocity ``V`` [m/s], ``(n, 14, 14)``.
 
     Parameters
     ----------
@@ -127,7 +127,19 @@ def flow_system_matrix(p: LineProperties, V: float, omega: np.ndarray, *,
     tension : float, optional
         Static effective tension ``T_e = T_wall - p Af`` [N] (:func:`effective_tension`;
         negative: compression); it enters the lateral blocks beside ``gamma``.
+        Must be 0 in a bend.
+    curvature : float, optional
+        ``1/R`` [1/m] of a bend (0: straight), in the bend's turning frame
+        (:mod:`pipefsi.elements.bend`).  The bend is linearised about its
+        membrane steady state, whose wall carries ``T_wall = p Af + gamma``
+        (the steady combined force ``T_e - gamma`` vanishes, as it must on
+        a curved axis without steady bending): so ``gamma - T_e = 0``
+        here, and the flow adds, besides the straight line's terms written
+        for global derivatives, the terms of :func:`_bend_flow_terms`.
     """
+    if curvature != 0.0 and tension != 0.0:
+        raise ValueError("flow_system_matrix: a bend carries no given static tension "
+                         "(its steady wall force is p Af + rho_f Af V^2)")
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     n = omega.shape[0]
     jw = 1j * omega
@@ -138,7 +150,8 @@ def flow_system_matrix(p: LineProperties, V: float, omega: np.ndarray, *,
     A = np.zeros((n, N_STATE, N_STATE), dtype=complex)
     # ---- lateral blocks, order (u, theta, F, M); sgn = +1 (x-z) / -1 (y-z);
     # g = gamma - T_e: the centrifugal load less the static effective tension
-    g = gamma - tension
+    # (0 in a bend, whose steady wall tension is p Af + gamma)
+    g = 0.0 if curvature != 0.0 else gamma - tension
     d = 1.0 - g / p.kGA
     for name, sgn in (("lateral_x", 1.0), ("lateral_y", -1.0)):
         iu, it, iF, iM = BLOCKS[name]
@@ -185,7 +198,38 @@ def flow_system_matrix(p: LineProperties, V: float, omega: np.ndarray, *,
     ir, iM = BLOCKS["torsion"]
     A[:, ir, iM] = 1.0 / p.GJ
     A[:, iM, ir] = -w2 * p.rhoJ
+    if curvature != 0.0:
+        _bend_flow_terms(A, p, V, omega, curvature)
     return A
+
+
+def _bend_flow_terms(A: np.ndarray, p: LineProperties, V: float, omega: np.ndarray,
+                     kappa: float) -> None:
+    """The terms of a bend with flow beyond the straight line's, added to ``A`` in place.
+
+    ``p`` at the frequencies (:func:`_at`).  About the bend's membrane
+    steady state (``gamma - T_e = 0``) the straight line's relations hold
+    for the global derivatives of the vectors (docs/flow.md#bends): the
+    momentum flux through a section follows the deformed tangent there,
+    ``J_lateral = beta (j omega u + V u')``, and the liquid's axial balance
+    keeps its form with the liquid's axial strain ``xi' - kappa ux``.  Two
+    kinds of terms remain:
+
+    * the wall's axial balance ``N' = -omega^2 rho_t At uz + Af f + kappa Qx``
+      (the wall shear ``Qx = Fx + j omega beta ux`` turning with the arc),
+      which enters the liquid's momentum through ``xi'' = (alpha/Af) N' - P'/Ke``;
+    * the rotating frame's ``-Omega x v`` of ``u, theta, F, M``
+      (:func:`pipefsi.elements.bend.add_curvature`).
+    """
+    Af, rf = p.Af, p.rho_f
+    beta = rf * Af * V
+    iu, _, iF, _ = BLOCKS["lateral_x"]
+    iP = BLOCKS["axial"][3]
+    # P' (1 - rf V^2 / Ke) = ... - rf V^2 (alpha/Af) N',  N' += kappa (Fx + j w beta ux)
+    g = -rf * V ** 2 * kappa * (p.alpha / Af) / (1.0 - rf * V ** 2 * p.inv_Ke)
+    A[:, iP, iF] += g
+    A[:, iP, iu] += g * 1j * omega * beta
+    add_curvature(A, kappa)
 
 
 def _at(p: LineProperties, omega: np.ndarray) -> LineProperties:
@@ -234,17 +278,23 @@ def wall_axial_force(p: LineProperties, V: float, omega: np.ndarray, S: np.ndarr
     return np.einsum("ni,ni->n", N, S)
 
 
-def _scaled_blocks(p: LineProperties, A: np.ndarray, h: float):
+def _blocks(curvature: float):
+    """The decoupled blocks of ``A``: a straight line's four, a bend's two."""
+    return (IN_PLANE, OUT_OF_PLANE) if curvature != 0.0 else tuple(BLOCKS.values())
+
+
+def _scaled_blocks(p: LineProperties, A: np.ndarray, h: float, curvature: float = 0.0):
     """``D^-1 A D h`` per decoupled block, with the block's scales ``d``."""
     d = state_scales(p, abs(h))
     As = A * (d[None, :] / d[:, None]) * h
-    for idx in BLOCKS.values():
+    for idx in _blocks(curvature):
         ix = np.array(idx)
         yield ix, As[..., ix[:, None], ix[None, :]], d[ix]
 
 
 def flow_field_matrices(p: LineProperties, V: float, omega: np.ndarray,
-                        lengths: np.ndarray, *, tension: float = 0.0) -> np.ndarray:
+                        lengths: np.ndarray, *, tension: float = 0.0,
+                        curvature: float = 0.0) -> np.ndarray:
     """Field matrices ``T(h) = expm(A h)`` with mean flow, shape ``(n, m, 14, 14)``.
 
     ``expm`` of each decoupled block after a diagonal scaling that makes
@@ -260,25 +310,27 @@ def flow_field_matrices(p: LineProperties, V: float, omega: np.ndarray,
     omega : (n,) array
     lengths : (m,) array
         Lengths [m] (0 allowed).
-    tension : float, optional
-        Static effective tension [N] (:func:`flow_system_matrix`).
+    tension, curvature : float, optional
+        Static effective tension [N] and ``1/R`` of a bend [1/m]
+        (:func:`flow_system_matrix`); a bend's ``T(h)`` runs from the frame at
+        the piece's start to the frame at its end.
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     L = np.atleast_1d(np.asarray(lengths, dtype=float))
     n, m = omega.shape[0], L.shape[0]
-    A = flow_system_matrix(p, V, omega, tension=tension)
+    A = flow_system_matrix(p, V, omega, tension=tension, curvature=curvature)
     T = np.zeros((n, m, N_STATE, N_STATE), dtype=complex)
     for j, h in enumerate(L):
         if h == 0.0:
             T[:, j] = np.eye(N_STATE)
             continue
-        for ix, Ab, d in _scaled_blocks(p, A, h):
+        for ix, Ab, d in _scaled_blocks(p, A, h, curvature):
             T[:, j, ix[:, None], ix[None, :]] = expm_batch(Ab) * (d[None, :, None] / d[None, None, :])
     return T
 
 
 def flow_max_wavenumber(p: LineProperties, V: float, omega_max: float, *,
-                        tension: float = 0.0) -> float:
+                        tension: float = 0.0, curvature: float = 0.0) -> float:
     """A bound on ``|lambda|`` [1/m] of ``A(omega)`` for ``|omega| <= omega_max``.
 
     The eigenvalues on 33 real frequencies from 0 to ``omega_max`` and on
@@ -286,14 +338,15 @@ def flow_max_wavenumber(p: LineProperties, V: float, omega_max: float, *,
     axis), times 1.05.  With flow ``|lambda|`` does not vanish at
     ``omega = 0``: there ``lambda = +-j V sqrt(rho_f Af / EI)`` (static
     buckling under the centrifugal load), and with a static effective
-    tension ``T_e`` ``lambda^2 = (T_e - rho_f Af V^2) / EI``.
+    tension ``T_e`` ``lambda^2 = (T_e - rho_f Af V^2) / EI``; a bend
+    (``curvature`` [1/m]) adds its ``kappa``.
     """
     wm = max(float(omega_max), 1e-12)
     w = np.concatenate([np.linspace(0.0, wm, 33), 1j * np.linspace(0.0, wm, 9)[1:],
                         bound_frequencies(p, wm)[1:]])   # a viscoelastic wall: the arc too
-    A = flow_system_matrix(p, V, w, tension=tension)
+    A = flow_system_matrix(p, V, w, tension=tension, curvature=curvature)
     lam = 0.0
-    for _, Ab, _ in _scaled_blocks(p, A, 1.0):
+    for _, Ab, _ in _scaled_blocks(p, A, 1.0, curvature):
         lam = max(lam, float(np.abs(np.linalg.eigvals(Ab)).max()))
     return 1.05 * lam
 
@@ -356,21 +409,25 @@ def general_join(KA: np.ndarray, KB: np.ndarray, *, count: bool = False):
 
 
 def momentum_flux_rows(p: LineProperties, V: float, omega: np.ndarray, *,
-                       tension: float = 0.0) -> np.ndarray:
+                       tension: float = 0.0, curvature: float = 0.0) -> np.ndarray:
     """The momentum flux ``J`` (x, y, z) as rows over the local 14-state, ``(n, 3, 14)``.
 
     ``J_lateral = beta (j omega u + V u')`` with ``u'`` from the field
-    equations (with the static effective tension ``tension`` [N] in them),
+    equations (with the static effective tension ``tension`` [N] in them; in
+    a bend, ``curvature`` [1/m], the global derivative ``ux' + kappa uz``: the
+    liquid's velocity at a section follows the deformed tangent there),
     ``J_axial = N - Fz - Af P`` (module docstring).
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
-    A = flow_system_matrix(p, V, omega, tension=tension)
+    A = flow_system_matrix(p, V, omega, tension=tension, curvature=curvature)
     beta = p.rho_f * p.Af * V
     out = np.zeros((omega.shape[0], 3, N_STATE), dtype=complex)
     for k, name in ((0, "lateral_x"), (1, "lateral_y")):
         iu = BLOCKS[name][0]
         out[:, k] = V * beta * A[:, iu]
         out[:, k, iu] += 1j * omega * beta
+    if curvature != 0.0:                # the turning frame's part of ux': ux' + kappa uz
+        out[:, 0, BLOCKS["axial"][0]] += V * beta * curvature
     iu, iz, iF, iP = BLOCKS["axial"]
     out[:, 2] = _axial_rows(p, V, omega)[2]
     out[:, 2, iF] -= 1.0
@@ -379,7 +436,7 @@ def momentum_flux_rows(p: LineProperties, V: float, omega: np.ndarray, *,
 
 
 def outlet_stiffness(p: LineProperties, V: float, omega: np.ndarray, K: np.ndarray,
-                     end: int, *, tension: float = 0.0) -> np.ndarray:
+                     end: int, *, tension: float = 0.0, curvature: float = 0.0) -> np.ndarray:
     """End stiffness with the forces of one end taken as the total force ``F + J``.
 
     At an outlet -- a line end where the liquid leaves the network as a free
@@ -398,14 +455,15 @@ def outlet_stiffness(p: LineProperties, V: float, omega: np.ndarray, K: np.ndarr
         Local end stiffness (:func:`flow_stiffness`).
     end : {0, 1}
         The outlet: the segment's start (0) or end (1).
-    tension : float, optional
-        Static effective tension [N] (:func:`flow_system_matrix`).
+    tension, curvature : float, optional
+        Static effective tension [N] and ``1/R`` of a bend [1/m]
+        (:func:`flow_system_matrix`).
 
     Returns
     -------
     (n, k, 14, 14) complex
     """
-    J = momentum_flux_rows(p, V, omega, tension=tension)             # (n, 3, 14) state
+    J = momentum_flux_rows(p, V, omega, tension=tension, curvature=curvature)             # (n, 3, 14) state
     s = END_SIGN
     Je = J[:, :, END_ORDER] * s[None, None, :]                       # on (q, g) of one end
     Jq, Jg = Je[:, :, :7], Je[:, :, 7:]                              # (n, 3, 7)
@@ -422,7 +480,8 @@ def outlet_stiffness(p: LineProperties, V: float, omega: np.ndarray, K: np.ndarr
 
 
 def flow_stiffness(p: LineProperties, V: float, omega: np.ndarray, lengths: np.ndarray,
-                   kmax: float, *, count: bool = False, tension: float = 0.0):
+                   kmax: float, *, count: bool = False, tension: float = 0.0,
+                   curvature: float = 0.0):
     """End stiffness ``(n, k, 14, 14)`` and ``log det T12`` of segments with mean flow.
 
     Pieces of ``l / 2^m`` with ``kmax h <= 3`` (:func:`pipefsi.elements.stiffness.doublings`),
@@ -430,13 +489,13 @@ def flow_stiffness(p: LineProperties, V: float, omega: np.ndarray, lengths: np.n
     then ``m`` halving joins (:func:`general_join`).  With ``count`` also the
     clamped-end counts (meaningful at ``omega = 0`` only, where ``K`` is real
     symmetric; at every real ``omega`` of an undamped line without flow,
-    ``V = 0``, whose ``K`` is real symmetric there).  ``tension``: the static
-    effective tension [N] (:func:`flow_system_matrix`).
+    ``V = 0``, whose ``K`` is real symmetric there).  ``tension``, ``curvature``: the static
+    effective tension [N] and ``1/R`` of a bend [1/m] (:func:`flow_system_matrix`).
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=complex))
     L = np.atleast_1d(np.asarray(lengths, dtype=float))
     ms = np.array([doublings(kmax, float(x)) for x in L], dtype=int)
-    T = flow_field_matrices(p, V, omega, L / 2.0 ** ms, tension=tension)
+    T = flow_field_matrices(p, V, omega, L / 2.0 ** ms, tension=tension, curvature=curvature)
     s = END_SIGN
     Te = T[..., END_ORDER[:, None], END_ORDER[None, :]] * (s[:, None] * s[None, :])
     K, ld = general_stiffness_from_transfer(Te)

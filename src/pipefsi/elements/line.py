@@ -124,11 +124,12 @@ class BendKernel(LineKernel):
 
 @dataclass(frozen=True, eq=False)
 class FlowKernel(LineKernel):
-    """A straight pipe or hose with a mean flow or a static effective tension
-    (:mod:`pipefsi.elements.flow`).
+    """A straight pipe or hose with a mean flow or a static effective tension,
+    or a bend with a mean flow (:mod:`pipefsi.elements.flow`).
 
-    The blocks stay decoupled (same nonzeros as :class:`StraightKernel`),
-    but with flow the end stiffness is not symmetric; ``count`` is then
+    The blocks stay decoupled (same nonzeros as :class:`StraightKernel`, or
+    :class:`BendKernel` for a bend), but with flow the end stiffness is not
+    symmetric; ``count`` is then
     meaningful at ``omega = 0`` only (the static stiffness is symmetric
     there).  Without flow (``mean_velocity = 0``, a prestressed line) the
     line is conservative and ``count`` holds at every real frequency of an
@@ -142,25 +143,28 @@ class FlowKernel(LineKernel):
     #: an outlet at the segment's start (0) or end (1), where the node balance is on the
     #: total force (:func:`pipefsi.elements.flow.outlet_stiffness`); None: no outlet
     outlet: int | None = None
+    #: ``1/R`` [1/m] of a bend (0: straight); a bend carries no given ``tension``
+    curvature: float = 0.0
 
     @property
     def nonzeros(self):
-        return block_nonzeros(END_BLOCKS)
+        return block_nonzeros(BEND_END_BLOCKS if self.curvature else END_BLOCKS)
 
     def max_wavenumber(self, omega_max: float) -> float:
         return flow_max_wavenumber(self.props, self.mean_velocity, omega_max,
-                                   tension=self.tension)
+                                   tension=self.tension, curvature=self.curvature)
 
     def field_matrices(self, omega, lengths):
         return flow_field_matrices(self.props, self.mean_velocity, omega, lengths,
-                                   tension=self.tension)
+                                   tension=self.tension, curvature=self.curvature)
 
     def stiffness(self, omega, lengths, kmax, *, count=False, dense=True, logdet=True):
         res = flow_stiffness(self.props, self.mean_velocity, omega, lengths, kmax, count=count,
-                             tension=self.tension)
+                             tension=self.tension, curvature=self.curvature)
         if self.outlet is not None:
             res = (outlet_stiffness(self.props, self.mean_velocity, omega, res[0],
-                                    self.outlet, tension=self.tension),) + tuple(res[1:])
+                                    self.outlet, tension=self.tension,
+                                    curvature=self.curvature),) + tuple(res[1:])
         if dense:
             return res
         r, c = self.nonzeros
@@ -170,13 +174,14 @@ class FlowKernel(LineKernel):
 def line_kernel(props: LineProperties, curvature: float = 0.0,
                 mean_velocity: float = 0.0, tension: float = 0.0) -> LineKernel:
     """The kernel of a line with coefficients ``props``, curvature ``1/R`` [1/m],
-    mean liquid velocity [m/s] and static effective tension [N] (bends only at
-    rest and without it)."""
+    mean liquid velocity [m/s] and static effective tension [N] (not in a bend,
+    whose steady wall force follows from the flow: docs/flow.md#bends)."""
+    if curvature != 0.0 and tension != 0.0:
+        raise ValueError("a static effective tension in a bend is not supported (its steady "
+                         "wall force is p Af + rho_f Af V^2: docs/flow.md#bends)")
     if mean_velocity != 0.0 or tension != 0.0:
-        if curvature != 0.0:
-            raise ValueError("mean flow or a static effective tension in a bend is not "
-                             "supported (the curved-pipe terms are not implemented)")
-        return FlowKernel(props, float(mean_velocity), float(tension))
+        return FlowKernel(props, float(mean_velocity), float(tension),
+                          curvature=float(curvature))
     if curvature == 0.0:
         return StraightKernel(props)
     return BendKernel(props, float(curvature))

@@ -1276,6 +1276,15 @@ CASES = CASES + (
     Case("flow_convection", "Liquid column with flow: f_n = n c (1 - M^2) / (2 L)",
          "verification", _FLOW_SRC, (), _flow_case("convection_rows"), _flow_plot("plot_convection"), True,
          "Closed-closed column in a rigid wall at V = 30 m/s: the convected acoustic modes."),
+    Case("flow_bend", "Bend with flow: the limit of straight pipes; no divergence when clamped",
+         "verification", "docs/flow.md#bends; Païdoussis, Fluid-Structure Interactions: Slender "
+         "Structures and Axial Flow, vol. 1 (1998), sec. 6.4; Misra, Païdoussis & Van, "
+         "J. Fluids Struct. 2 (1988)", (), _flow_case("bend_rows"), _flow_plot("plot_bend"), True,
+         "Clamped quarter bend (R = 2 m) at V = 20 m/s: in-plane responses at its middle to a "
+         "force there against the Richardson limit of polygons of 32-128 straight pipes with "
+         "flow, each with the effective tension rho_f Af V^2 of the bend's membrane steady "
+         "state (walls with Poisson ratio 0 and 0.3); the clamped-clamped semicircle does not "
+         "diverge up to u = 3 pi, where the straight line of its length has."),
 )
 
 

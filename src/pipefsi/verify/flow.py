@@ -45,7 +45,8 @@ __all__ = ["flow_line_model", "euler_flow_frequency", "galerkin_pinned_frequenci
            "cantilever_model", "euler_cantilever_root", "cantilever_flutter_u", "cantilever_rows",
            "divergence_rows", "frequency_rows", "convection_rows", "u_factor",
            "pressurisation_rows", "pressurised_critical_u", "tensioned_beam_frequency",
-           "PRESSURE_LOADS"]
+           "PRESSURE_LOADS", "arc_flow_model", "polygon_flow_model", "polygon_limit",
+           "poisson_free_section", "bend_rows", "bend_polygon_rows", "semicircle_rows"]
 
 STEEL = Material(density=7800.0, youngs_modulus=2.0e11, poisson_ratio=0.3, name="steel")
 WATER = Fluid(density=1000.0, bulk_modulus=2.2e9)
@@ -553,4 +554,160 @@ def plot_pressurisation(ax, out, models):
     ax.set_xticks(x, [f"{r[0] / 1e3:g} kPa\n{r[1]:g} N\n{r[2]}" for r in d], fontsize="small")
     ax.axhline(math.pi, color="k", lw=0.6, ls=":")
     ax.set_ylabel("pinned-pinned critical u")
+    ax.legend(fontsize="small")
+
+
+# ------------------------------------------------------------ bends with flow
+
+#: radius [m] and mean velocity [m/s] of the quarter bend of :func:`bend_polygon_rows`
+BEND_RADIUS = 2.0
+BEND_VELOCITY = 20.0
+#: radius [m] of the clamped semicircle of :func:`semicircle_rows` (its flows up to
+#: u = 3 pi stay below 40 m/s)
+SEMICIRCLE_RADIUS = 6.0
+#: frequencies [Hz] of its forced responses (below, between and above its first modes)
+BEND_FREQUENCIES = (0.7, 1.9, 3.3, 7.7, 13.1)
+#: pieces of the polygons whose Richardson extrapolation is the reference
+POLYGON_PIECES = (32, 64, 128)
+_CLAMPED = ("ux", "uy", "uz", "rx", "ry", "rz")
+
+
+def poisson_free_section(section: Section = SECTION) -> Section:
+    """``section`` with a wall of Poisson ratio 0 (no Poisson coupling of wall and liquid)."""
+    mat = dataclasses.replace(section.material, poisson_ratio=0.0, name="steel, nu = 0")
+    return dataclasses.replace(section, material=mat)
+
+
+def arc_flow_model(V: float, angle: float = 0.5 * math.pi, radius: float = BEND_RADIUS,
+                   section: Section = SECTION, fluid: Fluid = WATER) -> Model:
+    """An arc of ``angle`` [rad] about the origin in the x-y plane, two equal bends
+    A-C-B with mean velocity ``V`` [m/s], clamped and closed at A and B."""
+    pos = [(radius * math.cos(a), radius * math.sin(a), 0.0) for a in (0.0, angle / 2, angle)]
+    nodes = [Node("A", pos[0], fixed=_CLAMPED, fluid="closed"), Node("C", pos[1]),
+             Node("B", pos[2], fixed=_CLAMPED, fluid="closed")]
+    from ..model import Bend
+    els = [Bend("B1", "A", "C", section, center=(0.0, 0.0, 0.0), mean_velocity=V),
+           Bend("B2", "C", "B", section, center=(0.0, 0.0, 0.0), mean_velocity=V)]
+    return Model(fluid, nodes, els, name=f"arc of {math.degrees(angle):.0f} deg, V = {V:g} m/s")
+
+
+def polygon_flow_model(V: float, n: int, angle: float = 0.5 * math.pi,
+                       radius: float = BEND_RADIUS, section: Section = SECTION,
+                       fluid: Fluid = WATER) -> Model:
+    """The arc of :func:`arc_flow_model` as ``n`` straight pipes (``n`` even; the
+    middle node ``C``), each with the effective tension ``rho_f Af V^2``: the
+    membrane steady state of the bend, in which no corner needs a support."""
+    a = np.linspace(0.0, angle, n + 1)
+    names = [f"N{i}" for i in range(n + 1)]
+    names[n // 2] = "C"
+    names[0], names[n] = "A", "B"
+    nodes = [Node(nm, (radius * math.cos(t), radius * math.sin(t), 0.0),
+                  fixed=_CLAMPED if i in (0, n) else (),
+                  fluid="closed" if i in (0, n) else None) for i, (nm, t) in enumerate(zip(names, a))]
+    gamma = fluid.density * section.fluid_area * V ** 2
+    els = [Pipe(f"P{i}", names[i], names[i + 1], section, mean_velocity=V, mean_tension=gamma)
+           for i in range(n)]
+    return Model(fluid, nodes, els, name=f"polygon of {n}, V = {V:g} m/s")
+
+
+_ARC_RESPONSES = ("C:ux", "C:uy", "C:rz", "C:p")
+
+
+def _arc_frf(model: Model) -> np.ndarray:
+    """In-plane responses at C to a force ``fx`` at C, ``(4, n_freq)`` complex."""
+    from ..analysis import frequency_response
+    ds = frequency_response(model, np.array(BEND_FREQUENCIES), excite="C:fx",
+                            respond=list(_ARC_RESPONSES))
+    return np.array([np.asarray(ds[k].values) for k in _ARC_RESPONSES])
+
+
+def polygon_limit(V: float, section: Section = SECTION) -> np.ndarray:
+    """Richardson extrapolation of the polygons' responses (error ``O(n^-2)``, :data:`POLYGON_PIECES`),
+    ``(2, 4, n_freq)``: from the first two and from the last two polygons."""
+    H = [_arc_frf(polygon_flow_model(V, n, section=section)) for n in POLYGON_PIECES]
+    return np.array([(4 * H[1] - H[0]) / 3, (4 * H[2] - H[1]) / 3])
+
+
+def bend_polygon_rows():
+    """The quarter bend with flow against the limit of polygons of straight pipes with flow."""
+    Outcome, Row = _rows_types()
+    rows = []
+    data = {}
+    for label, sec in (("nu = 0", poisson_free_section()), ("nu = 0.3", SECTION)):
+        Hb = _arc_frf(arc_flow_model(BEND_VELOCITY, section=sec))
+        H0 = _arc_frf(arc_flow_model(0.0, section=sec))
+        lim = polygon_limit(BEND_VELOCITY, sec)
+        data[label] = (Hb, H0, lim)
+        for i, q in enumerate(_ARC_RESPONSES):
+            err = float(np.max(np.abs(Hb[i] / lim[1, i] - 1.0)))
+            effect = float(np.max(np.abs(Hb[i] / H0[i] - 1.0)))
+            if q == "C:p" and label == "nu = 0.3":
+                tol, note = 1e-4, (
+                    "the polygon's corner nodes keep one pressure (the Bernoulli change of a "
+                    "corner neglected, docs/flow.md): in the limit they leave out the bend's "
+                    "Poisson-Bernoulli term rho_f V^2 (alpha/Af) kappa Qx, which vanishes with "
+                    "nu = 0 (row above); measured 2.1e-5")
+            else:
+                tol, note = 2e-6, (
+                    "Richardson limit of 64 and 128 straight pipes, its own error ~3e-7 (the "
+                    "change from the limit of 32 and 64); the tolerance is below 1 % of the "
+                    "flow's effect")
+            rows.append(Row("flow_bend", f"quarter bend, {label}: max |H / H_polygon - 1| of "
+                            f"{q} (flow changes it by {effect:.1e})", 0.0, err, tol,
+                            tolerance_type="abs", note=note))
+    return rows, data
+
+
+def semicircle_rows():
+    """The clamped-clamped semicircle does not diverge (Païdoussis 1998, sec. 6.4)."""
+    from ..analysis import divergence_count, natural_frequencies
+    _, Row = _rows_types()
+    angle, R = math.pi, SEMICIRCLE_RADIUS
+    L = R * angle
+    k = 1.0 / u_factor(length=L)
+    rows = []
+    us = np.array([0.0, 1.0, 2.0, 2.5, 3.0]) * math.pi
+    f_arc, f_line = [], []
+    fmax = None
+    for u in us:
+        arc = arc_flow_model(u * k, angle, R)
+        if fmax is None:                           # above the first mode at rest
+            fmax = 1.5 * float(natural_frequencies(arc, 1.0).frequency.values[0])
+        f_arc.append(float(natural_frequencies(arc, fmax).frequency.values[0]))
+        fl = natural_frequencies(flow_line_model(u * k, "clamped", length=L), fmax).frequency.values
+        f_line.append(float(fl[0]) if fl.size and u < 2 * math.pi else 0.0)
+    for x in (1.0, 2.5, 3.0):
+        rows.append(Row("flow_bend", f"clamped semicircle: divergence modes at u = {x:g} pi",
+                        0.0, float(divergence_count(arc_flow_model(x * math.pi * k, angle, R))), 0.0,
+                        tolerance_type="abs",
+                        note="Païdoussis 1998, sec. 6.4 (Misra, Païdoussis & Van 1988): with the "
+                             "steady combined force of the turning flow, a clamped-clamped "
+                             "curved pipe does not lose stability"))
+    rows.append(Row("flow_bend", "straight clamped line of the same length: divergence modes at "
+                    "u = 2.5 pi", 2.0,
+                    float(divergence_count(flow_line_model(2.5 * math.pi * k, "clamped", length=L))),
+                    0.0, tolerance_type="abs",
+                    note="the contrast: a straight clamped-clamped pipe diverges at u = 2 pi, "
+                         "in both planes"))
+    return rows, {"u": us, "f_arc": np.array(f_arc), "f_line": np.array(f_line)}
+
+
+def bend_rows():
+    """Rows of the ``flow_bend`` case: :func:`bend_polygon_rows` and :func:`semicircle_rows`."""
+    Outcome, _ = _rows_types()
+    r1, d1 = bend_polygon_rows()
+    r2, d2 = semicircle_rows()
+    return Outcome(r1 + r2, {"polygon": d1, "semicircle": d2}, {})
+
+
+def plot_bend(ax, out, models):
+    """f1 / f1(u = 0) of the clamped semicircle and of the straight clamped line against u."""
+    d = out.data["semicircle"]
+    x = d["u"] / math.pi
+    ax.plot(x, d["f_arc"] / d["f_arc"][0], "o-", mfc="none", label="semicircle, bend with flow")
+    ax.plot(x, d["f_line"] / d["f_line"][0], "s--", mfc="none",
+            label="straight clamped line (diverges at 2 pi)")
+    ax.set_xlabel("u / pi")
+    ax.set_ylabel("f1 / f1(u = 0)")
+    ax.set_ylim(bottom=0.0)
     ax.legend(fontsize="small")

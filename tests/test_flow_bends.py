@@ -1,0 +1,258 @@
+"""Bends with mean flow (docs/flow.md#bends).
+
+The independent reference is a polygon of straight pipes with flow, each
+with the effective tension ``rho_f Af V^2`` of the bend's membrane steady
+state: the straight flow kernel (verified against Païdoussis's closed forms
+in tests/test_flow.py) and the node rules, no code of the bend's flow
+terms.  Its Richardson limit is the curved line, except for one term that
+its corner nodes leave out (the Poisson-Bernoulli term of the bend, which
+vanishes with a Poisson ratio of 0).  Besides: the published absence of
+divergence of a clamped-clamped curved pipe (Païdoussis 1998, sec. 6.4),
+the at-rest limit of the flow kernel, symmetry under reversal of the flow,
+real eigenvalues of the undamped gyroscopic bend, and the model checks.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from pipefsi import ModelError
+from pipefsi.analysis import divergence_count, natural_frequencies
+from pipefsi.elements.flow import flow_system_matrix, momentum_flux_rows
+from pipefsi.elements.line import BendKernel, FlowKernel, line_kernel
+from pipefsi.elements.straight import BLOCKS, line_properties
+from pipefsi.errors import SteadyStateWarning
+from pipefsi.io.modelfile import loads
+from pipefsi.model import Bend, Model, Node, Pipe
+from pipefsi.verify import flow as F
+
+R = F.BEND_RADIUS
+V = F.BEND_VELOCITY
+
+
+def test_flow_kernel_of_a_bend_at_rest_is_the_bend_kernel():
+    """At V = 0 the bend's flow path (general condensation, non-symmetric forms)
+    gives the end stiffness of the bend at rest (symmetric, Hamiltonian forms)."""
+    props = line_properties(F.SECTION, F.WATER)
+    kappa = 1.0 / R
+    kf = FlowKernel(props, 0.0, curvature=kappa)
+    kb = BendKernel(props, kappa)
+    w = np.array([3.0, 40.0 + 2.0j, 900.0 - 5.0j])
+    kmax = max(kb.max_wavenumber(1000.0), kf.max_wavenumber(1000.0))
+    lengths = np.array([0.05, 1.3, 7.0])
+    Kf = kf.stiffness(w, lengths, kmax, dense=False)[0]
+    Kb = kb.stiffness(w, lengths, kmax, dense=False)[0]
+    assert kf.nonzeros[0].size == kb.nonzeros[0].size
+    # the two condensations round differently; entries span many decades, so each is
+    # compared with the largest of its row and column (the balanced scale)
+    rows, cols = kb.nonzeros
+    K = np.zeros(Kb.shape[:2] + (14, 14), complex)
+    K[:, :, rows, cols] = Kb
+    Rw = np.abs(K).max(axis=3)
+    scale = np.sqrt(Rw[:, :, rows] * Rw[:, :, cols])
+    assert np.max(np.abs(Kf - Kb) / scale) < 1e-10
+
+
+def test_bend_flow_matrix_reduces_to_the_bend_at_rest_and_to_the_tensioned_line():
+    """``A`` of a bend with flow: at V = 0 the bend's ``A``; at kappa -> 0 the straight
+    line with flow whose effective tension is rho_f Af V^2 (the membrane state)."""
+    from pipefsi.elements.bend import bend_system_matrix
+    props = line_properties(F.SECTION, F.WATER)
+    w = np.array([2.0, 300.0 + 1.0j])
+    A0 = flow_system_matrix(props, 0.0, w, curvature=0.5)
+    assert np.allclose(A0, bend_system_matrix(props, 0.5, w), rtol=1e-14, atol=0.0)
+    gamma = F.WATER.density * F.SECTION.fluid_area * V ** 2
+    As = flow_system_matrix(props, V, w, tension=gamma)
+    d1, d2 = (flow_system_matrix(props, V, w, curvature=kappa) - As for kappa in (1e-3, 1e-4))
+    # every added term is linear in kappa (so they vanish with it); rounding of the
+    # subtraction is ~1e-16 of the entries of A, which reach ~1e12 (rho_f V^2 / Ke ...)
+    scale = np.abs(As).max(axis=2, keepdims=True)
+    assert np.max(np.abs(d1 / 1e-3 - d2 / 1e-4) / scale) < 1e-10
+    assert np.count_nonzero(d1) > 0
+    with pytest.raises(ValueError, match="no given static tension"):
+        flow_system_matrix(props, V, w, curvature=0.5, tension=1.0)
+    with pytest.raises(ValueError, match="static effective tension in a bend"):
+        line_kernel(props, 0.5, V, 1.0)
+
+
+def test_momentum_flux_of_a_bend_follows_the_deformed_tangent():
+    """``J_x = beta (j omega ux + V (ux' + kappa uz))``: the global derivative of the
+    wall's displacement, with ``ux'`` from the bend's own field equations."""
+    props = line_properties(F.SECTION, F.WATER)
+    kappa, w = 0.5, np.array([5.0 + 0.1j])
+    A = flow_system_matrix(props, V, w, curvature=kappa)
+    J = momentum_flux_rows(props, V, w, curvature=kappa)
+    beta = F.WATER.density * F.SECTION.fluid_area * V
+    iu, iuz = BLOCKS["lateral_x"][0], BLOCKS["axial"][0]
+    ref = V * beta * A[0, iu]
+    ref[iu] += 1j * w[0] * beta
+    ref[iuz] += V * beta * kappa
+    assert np.allclose(J[0, 0], ref, rtol=1e-15, atol=0.0)
+
+
+@pytest.mark.parametrize("section, tol_p", [(F.poisson_free_section(), 2e-6), (F.SECTION, 1e-4)],
+                         ids=["nu=0", "nu=0.3"])
+def test_quarter_bend_is_the_limit_of_straight_pipes(section, tol_p):
+    """In-plane responses at the middle of a clamped quarter bend with flow
+    against the Richardson limit of polygons of 64 and 128 straight pipes.
+
+    Tolerances: the limit's own error is ~3e-7 (its change from the limit of
+    32 and 64 pieces), the flow changes these responses by 3.7e-4 to 4e-2, so
+    2e-6 is below 1 % of the smallest effect.  With nu = 0.3 the pressure
+    differs by the Poisson-Bernoulli term ``rho_f V^2 (alpha/Af) kappa Qx``
+    that the polygon's corners leave out (they keep one pressure): measured
+    2.1e-5, and absent with nu = 0, where 2e-6 holds for the pressure too.
+    """
+    Hb = F._arc_frf(F.arc_flow_model(V, section=section))
+    H0 = F._arc_frf(F.arc_flow_model(0.0, section=section))
+    lim = F.polygon_limit(V, section)
+    err = np.max(np.abs(Hb / lim[1] - 1.0), axis=1)          # ux, uy, rz, p
+    effect = np.max(np.abs(Hb / H0 - 1.0), axis=1)
+    assert np.all(effect > 3e-4)                            # the flow changes every response
+    assert np.all(err[:3] < 2e-6), err
+    assert err[3] < tol_p, err
+    # the polygons converge: the two extrapolations approach each other
+    assert np.max(np.abs(lim[0] / lim[1] - 1.0)) < 2e-5
+
+
+def test_clamped_semicircle_with_flow_does_not_diverge():
+    """Païdoussis (1998), sec. 6.4 (Misra, Païdoussis & Van 1988): with the steady
+    combined force of the turning flow taken into account a clamped-clamped
+    curved pipe does not lose stability, while the straight line of the same
+    length diverges at u = 2 pi (count 2: both planes)."""
+    Rs = F.SEMICIRCLE_RADIUS
+    k = 1.0 / F.u_factor(length=math.pi * Rs)
+    assert divergence_count(F.arc_flow_model(2.5 * math.pi * k, math.pi, Rs)) == 0
+    assert divergence_count(F.flow_line_model(2.5 * math.pi * k, "clamped",
+                                              length=math.pi * Rs)) == 2
+
+
+def test_undamped_bend_with_flow_has_real_modes_complex_shapes_and_reversal_symmetry():
+    """Gyroscopic and conservative: real eigenvalues (damping ratio ~ rounding),
+    complex shapes; the semicircle is symmetric, so reversing the flow leaves
+    its frequencies unchanged."""
+    Rs = F.SEMICIRCLE_RADIUS
+    k = 1.0 / F.u_factor(length=math.pi * Rs)
+    m = F.arc_flow_model(1.5 * math.pi * k, math.pi, Rs)
+    ds = natural_frequencies(m, 2.0)
+    assert ds.frequency.size >= 3
+    assert np.max(np.abs(ds.damping_ratio.values)) < 1e-9   # rounding of the complex roots
+    def imag_share(d):
+        S = d.node_state.sel(node="C").values               # (mode, 14)
+        S = S / S[np.arange(S.shape[0]), np.argmax(np.abs(S), axis=1)][:, None]
+        return np.max(np.abs(S.imag), axis=1)
+
+    # travelling-wave shapes: complex with flow (2e-4 to 0.6 of the largest entry here),
+    # real to rounding at rest
+    assert np.all(imag_share(ds) > 1e-5)
+    assert np.all(imag_share(natural_frequencies(F.arc_flow_model(0.0, math.pi, Rs), 2.0)) < 1e-10)
+    back = natural_frequencies(F.arc_flow_model(-1.5 * math.pi * k, math.pi, Rs), 2.0)
+    assert back.frequency.size == ds.frequency.size
+    # root refinement to ~1e-12; 1e-9 leaves room for the contour's conditioning
+    assert np.allclose(back.frequency.values, ds.frequency.values, rtol=1e-9, atol=0.0)
+
+
+def _quarter(V_bend, V_pipe, tension=0.0, fix_corner=False):
+    pos = {"A": (0.0, -1.0, 0.0), "B0": (R, 0.0, 0.0), "B1": (0.0, R, 0.0)}
+    nodes = [Node("A", (R, -1.0, 0.0), fixed=F._CLAMPED, fluid="closed"),
+             Node("B0", pos["B0"], fixed=("ux", "uy", "uz") if fix_corner else ()),
+             Node("B1", pos["B1"], fixed=F._CLAMPED, fluid="closed")]
+    els = [Pipe("P", "A", "B0", F.SECTION, mean_velocity=V_pipe, mean_tension=tension),
+           Bend("B", "B0", "B1", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=V_bend)]
+    return Model(F.WATER, nodes, els)
+
+
+def test_steady_state_of_the_bend_is_checked_at_its_nodes():
+    gamma = F.WATER.density * F.SECTION.fluid_area * V ** 2
+    with pytest.warns(SteadyStateWarning, match=r"node 'B0'.*unbalanced"):
+        _quarter(V, V)                      # the straight pipe carries no tension
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        _quarter(V, V, tension=gamma)       # its effective tension is rho_f Af V^2
+        _quarter(V, V, fix_corner=True)     # the corner's support takes the thrust
+        _quarter(0.0, 0.0)                  # no flow
+    # a bend discharging at a free line end: the jet would bend it in the steady state
+    nodes = [Node("A", (R, 0.0, 0.0), fixed=F._CLAMPED, fluid="closed"),
+             Node("B", (0.0, R, 0.0), fluid="open")]
+    with pytest.raises(ModelError, match=r"node 'B'.*out of the network here"):
+        Model(F.WATER, nodes, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0),
+                                    mean_velocity=V)])
+    with pytest.raises(ModelError, match="'mean_tension' is not supported on a bend"):
+        Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0), mean_velocity=V, mean_tension=1.0)
+
+
+_FILE = """
+[pipefsi]
+format = 1
+[fluid]
+density = 1000.0
+bulk_modulus = "2.2 GPa"
+[materials.steel]
+density = 7800.0
+youngs_modulus = "200 GPa"
+poisson_ratio = 0.3
+[sections.d21]
+inner_diameter = "21 mm"
+wall_thickness = "2 mm"
+material = "steel"
+[[nodes]]
+name = "A"
+position = [2.0, 0.0, 0.0]
+fixed = "all"
+fluid = "closed"
+[[nodes]]
+name = "C"
+position = [1.4142135623730951, 1.4142135623730951, 0.0]
+[[nodes]]
+name = "B"
+position = [0.0, 2.0, 0.0]
+fixed = "all"
+fluid = "closed"
+[[elements]]
+type = "bend"
+name = "B1"
+from = "A"
+to = "C"
+section = "d21"
+center = [0.0, 0.0, 0.0]
+mean_velocity = "20 m/s"
+[[elements]]
+type = "bend"
+name = "B2"
+from = "C"
+to = "B"
+section = "d21"
+center = [0.0, 0.0, 0.0]
+mean_velocity = "20 m/s"
+"""
+
+
+def test_bend_with_flow_from_the_model_file_and_the_command_line(tmp_path):
+    m = loads(_FILE)
+    assert m.mean_velocity("B1") == 20.0 and m.steady_combined_force("B1") == 0.0
+    ref = F._arc_frf(F.arc_flow_model(V))
+    from pipefsi.analysis import frequency_response
+    ds = frequency_response(m, np.array(F.BEND_FREQUENCIES), excite="C:fx",
+                            respond=list(F._ARC_RESPONSES))
+    got = np.array([ds[k].values for k in F._ARC_RESPONSES])
+    assert np.allclose(got, ref, rtol=1e-12, atol=0.0)       # the same model, two routes
+    path = tmp_path / "bend.toml"
+    path.write_text(_FILE)
+    from pipefsi.cli import main
+    assert main(["modes", str(path), "--fmax", "3", "-o", str(tmp_path / "modes.json")]) == 0
+    assert (tmp_path / "modes.json").stat().st_size > 0
+
+
+def test_mean_inflows_flow_through_a_bend():
+    """Flows given at the line ends now pass through bends (they were refused)."""
+    text = _FILE.replace('mean_velocity = "20 m/s"\n', "")
+    q = 20.0 * F.SECTION.fluid_area
+    text = text.replace('name = "A"\n', f'name = "A"\nmean_inflow = {q!r}\n', 1)
+    text = text.replace('name = "B"\n', f'name = "B"\nmean_inflow = {-q!r}\n', 1)
+    m = loads(text)
+    assert m.mean_velocity("B1") == pytest.approx(20.0, rel=1e-12)
+    assert m.mean_velocity("B2") == pytest.approx(20.0, rel=1e-12)
