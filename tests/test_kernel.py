@@ -728,8 +728,8 @@ def test_symmetric_from_the_parts_equals_the_assembled_test(name):
     """NodalSystem.symmetric (each kernel and the point terms, tested apart)
     against the definition on the assembled K at a generic complex
     frequency: K - K^T within 1e-13 of max |K|.  The examples hold
-    hoses, bends, orifices, accumulators, viscoelastic walls and a mean
-    flow (the one non-symmetric case)."""
+    hoses, bends, orifices, accumulators, viscoelastic walls and mean
+    flows in a pipe and in bends (the non-symmetric cases)."""
     model = _ladder() if name == "ladder" else pf.io.load(_EXAMPLES / name)
     sysm = NodalSystem(model, 2 * np.pi * 500.0, stations="ends")
     K = sysm.matrix(2 * np.pi * 500.0 * complex(0.61, 0.043)).toarray()
@@ -737,7 +737,7 @@ def test_symmetric_from_the_parts_equals_the_assembled_test(name):
     # the 1e-13 threshold of the definition is far from both
     by_definition = bool(np.abs(K - K.T).max() <= 1e-13 * np.abs(K).max())
     assert sysm.symmetric == by_definition
-    assert by_definition == (name != "pipe_with_flow.toml")
+    assert by_definition == (name not in ("pipe_with_flow.toml", "bend_with_flow.toml"))
 
 
 def test_a_non_reciprocal_part_makes_the_system_non_symmetric():

@@ -717,7 +717,9 @@ class Model:
 
         From its ``mean_pressure``, ``mean_tension`` and ``axial_restraint``
         (:func:`pipefsi.elements.flow.effective_tension`; Païdoussis 1998,
-        eq. (3.37)); 0 for a bend (not modelled there) and when all are absent.
+        eq. (3.37)); 0 when all are absent, and for a bend, which takes no given
+        tension (with flow its wall carries the turning flow's thrust:
+        :meth:`steady_combined_force`, docs/flow.md#bends).
 
         Parameters
         ----------

@@ -434,8 +434,8 @@ PARAMETERS: tuple[Parameter, ...] = (
               in_use=None),
     _number("pipe", "mean_velocity", "velocity", 0.0,
             "mean velocity of the liquid along the axis (from `from` to `to`; negative "
-            "against it): Coriolis, centrifugal and convective terms (docs/flow.md); not on "
-            "a bend",
+            "against it): Coriolis, centrifugal and convective terms (docs/flow.md); in a "
+            "bend about its membrane steady state (docs/flow.md#bends)",
             Bound(-INF, INF, reason="a velocity is a finite number"),
             Bound(-50.0, 50.0, True, True,
                   reason="liquid lines run well below 50 m/s; check the unit")),
