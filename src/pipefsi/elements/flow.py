@@ -1,4 +1,4 @@
-"""Straight pipe or hose with a mean flow: field equations and end stiffness.
+"""Pipe, hose or bend with a mean flow: field equations and end stiffness.
 
 A separate kernel path, used only for line elements whose ``mean_velocity``
 ``V`` is not zero (:func:`pipefsi.elements.line.line_kernel`); ``V = 0`` goes
@@ -38,6 +38,13 @@ liquid velocity is ``(j omega + V d/dz) xi``):
   as at rest); ``xi''`` comes from differentiating the continuity equation
   with ``N' = -omega^2 rho_t At uz + Af f`` (the wall's own balance);
 * torsion: unchanged.
+
+A bend (``curvature`` ``kappa``, in its turning frame) is taken about its
+membrane steady state, whose wall carries the turning flow's thrust
+(``T_wall = p Af + gamma``, so ``gamma - T_e = 0``): the relations above
+hold for the global derivatives of the vectors, with one more term, the
+Poisson-Bernoulli coupling of the wall's shear into the liquid's momentum
+(:func:`_bend_flow_terms`, docs/flow.md#bends).
 
 With flow the force states are **the total force minus the momentum flux**
 through the section (relative to the wall): ``F = F_wall - P Af e - J`` with

@@ -667,15 +667,12 @@ def semicircle_rows():
     k = 1.0 / u_factor(length=L)
     rows = []
     us = np.array([0.0, 1.0, 2.0, 2.5, 3.0]) * math.pi
-    f_arc, f_line = [], []
-    fmax = None
-    for u in us:
-        arc = arc_flow_model(u * k, angle, R)
-        if fmax is None:                           # above the first mode at rest
-            fmax = 1.5 * float(natural_frequencies(arc, 1.0).frequency.values[0])
-        f_arc.append(float(natural_frequencies(arc, fmax).frequency.values[0]))
-        fl = natural_frequencies(flow_line_model(u * k, "clamped", length=L), fmax).frequency.values
-        f_line.append(float(fl[0]) if fl.size and u < 2 * math.pi else 0.0)
+    u_line = np.array([0.0, 0.5, 1.0, 1.5, 1.8, 1.95]) * math.pi   # below its divergence
+    fmax = 1.5 * float(natural_frequencies(arc_flow_model(0.0, angle, R), 1.0).frequency.values[0])
+    f_arc = [float(natural_frequencies(arc_flow_model(u * k, angle, R), fmax).frequency.values[0])
+             for u in us]
+    f_line = [float(natural_frequencies(flow_line_model(u * k, "clamped", length=L),
+                                        fmax).frequency.values[0]) for u in u_line]
     for x in (1.0, 2.5, 3.0):
         rows.append(Row("flow_bend", f"clamped semicircle: divergence modes at u = {x:g} pi",
                         0.0, float(divergence_count(arc_flow_model(x * math.pi * k, angle, R))), 0.0,
@@ -689,7 +686,7 @@ def semicircle_rows():
                     0.0, tolerance_type="abs",
                     note="the contrast: a straight clamped-clamped pipe diverges at u = 2 pi, "
                          "in both planes"))
-    return rows, {"u": us, "f_arc": np.array(f_arc), "f_line": np.array(f_line)}
+    return rows, {"u": us, "f_arc": np.array(f_arc), "u_line": u_line, "f_line": np.array(f_line)}
 
 
 def bend_rows():
@@ -703,10 +700,11 @@ def bend_rows():
 def plot_bend(ax, out, models):
     """f1 / f1(u = 0) of the clamped semicircle and of the straight clamped line against u."""
     d = out.data["semicircle"]
-    x = d["u"] / math.pi
-    ax.plot(x, d["f_arc"] / d["f_arc"][0], "o-", mfc="none", label="semicircle, bend with flow")
-    ax.plot(x, d["f_line"] / d["f_line"][0], "s--", mfc="none",
-            label="straight clamped line (diverges at 2 pi)")
+    ax.plot(d["u"] / math.pi, d["f_arc"] / d["f_arc"][0], "o-", mfc="none",
+            label="clamped semicircle, bend with flow")
+    ax.plot(d["u_line"] / math.pi, d["f_line"] / d["f_line"][0], "s--", mfc="none",
+            label="straight clamped line of the same length")
+    ax.axvline(2.0, color="k", lw=0.6, ls=":", label="its divergence, u = 2 pi")
     ax.set_xlabel("u / pi")
     ax.set_ylabel("f1 / f1(u = 0)")
     ax.set_ylim(bottom=0.0)
