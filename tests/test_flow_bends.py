@@ -168,8 +168,12 @@ def _quarter(V_bend, V_pipe, tension=0.0, fix_corner=False):
 
 def test_steady_state_of_the_bend_is_checked_at_its_nodes():
     gamma = F.WATER.density * F.SECTION.fluid_area * V ** 2
-    with pytest.warns(SteadyStateWarning, match=r"node 'B0'.*unbalanced"):
+    with pytest.warns(SteadyStateWarning, match=r"node 'B0'.*unbalanced.*"
+                      rf"mean_tension = {gamma:.6g} N on 'P'"):
         _quarter(V, V)                      # the straight pipe carries no tension
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        _quarter(V, V, tension=float(f"{gamma:.4g}"))   # typed to 4 digits: within 0.1 %
     with warnings.catch_warnings():
         warnings.simplefilter("error", SteadyStateWarning)
         _quarter(V, V, tension=gamma)       # its effective tension is rho_f Af V^2

@@ -265,6 +265,12 @@ def flexibility_rule_error(value: object) -> str | None:
     return f"{allowed}, got {value!r}" + (f" ({why})" if why else "")
 
 
+#: unbalanced steady force, relative to the thrust ``p Af + rho_f Af V^2`` of a bend
+#: with flow, above which a free end node of the bend warns (0.1 %: the bend's
+#: centrifugal load is then cancelled to 0.1 %; a tension typed to four digits passes)
+STEADY_BALANCE_TOL = 1e-3
+
+
 @dataclass(frozen=True)
 class Bend(Pipe):
     """Constant-radius bend between two nodes, about a centre (docs/bends.md).
@@ -906,7 +912,8 @@ class Model:
 
     def _check_bend_steady_states(self) -> None:
         """Refuse a bend with flow ending at a free outlet; warn where the steady
-        combined forces at a free end node of such a bend do not balance
+        combined forces at a free end node of such a bend do not balance to
+        :data:`STEADY_BALANCE_TOL` of its thrust
         (:class:`~pipefsi.errors.SteadyStateWarning`, docs/flow.md#bends)."""
         for el in self._elements.values():
             if not isinstance(el, Bend) or self.mean_velocity(el.name) == 0.0:
@@ -932,16 +939,21 @@ class Model:
                 Af = el.section.fluid_area
                 thrust = (el.mean_pressure * Af
                           + self.fluid.density * Af * self.mean_velocity(el.name) ** 2)
-                if np.linalg.norm(total) > 1e-6 * thrust:
+                if np.linalg.norm(total) > STEADY_BALANCE_TOL * thrust:
                     import warnings
                     from .errors import SteadyStateWarning
+                    fix = [f"mean_tension = {e.mean_tension - self.steady_combined_force(n):.6g} N "
+                           f"on '{n}'" for n, _ in ends
+                           if not isinstance(e := self._elements[n], Bend)
+                           and self.steady_combined_force(n) != 0.0]
                     warnings.warn(SteadyStateWarning(
                         f"node '{node}': bend '{el.name}' is modelled about its membrane steady "
                         f"state (wall tension p Af + rho_f Af V^2 = {thrust:.4g} N), but the "
                         "steady combined forces T_wall - p Af - rho_f Af V^2 of the lines here "
                         f"leave {np.linalg.norm(total):.4g} N unbalanced (docs/flow.md#bends); "
                         "fix ux, uy, uz here, or give the straight lines here the effective "
-                        "tension rho_f Af V^2 ('mean_tension')"), stacklevel=3)
+                        "tension rho_f Af V^2" + (f" ({', '.join(fix)})" if fix else "")),
+                        stacklevel=3)
 
     def _validate_flow_end(self, nd: "Node", el, velocity: float | None = None) -> None:
         """An inlet of an element with flow must hold its translations (docs/flow.md#ends).
