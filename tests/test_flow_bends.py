@@ -119,6 +119,20 @@ def test_quarter_bend_is_the_limit_of_straight_pipes(section, tol_p):
     assert np.max(np.abs(lim[0] / lim[1] - 1.0)) < 2e-5
 
 
+def test_the_polygons_pressure_residual_is_the_poisson_bernoulli_term(monkeypatch):
+    """Without the Poisson-Bernoulli term (the polygon's corners leave it out) the
+    bend meets the polygons' pressure at nu = 0.3 as at nu = 0 (2e-6, the
+    tolerance of the test above): the 2.1e-5 residual is that term alone."""
+    import pipefsi.elements.flow as flow
+    from pipefsi.elements.bend import add_curvature
+    lim = F.polygon_limit(V, F.SECTION)
+    full = np.max(np.abs(F._arc_frf(F.arc_flow_model(V, section=F.SECTION))[3] / lim[1, 3] - 1))
+    assert 1e-5 < full < 1e-4             # the term is there, at its order rho V^2 alpha kappa
+    monkeypatch.setattr(flow, "_bend_flow_terms", lambda A, p, V, w, kappa: add_curvature(A, kappa))
+    Hb = F._arc_frf(F.arc_flow_model(V, section=F.SECTION))
+    assert np.max(np.abs(Hb / lim[1] - 1.0)) < 2e-6
+
+
 def test_clamped_semicircle_with_flow_does_not_diverge():
     """Païdoussis (1998), sec. 6.4 (Misra, Païdoussis & Van 1988): with the steady
     combined force of the turning flow taken into account a clamped-clamped
