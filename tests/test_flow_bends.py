@@ -107,8 +107,8 @@ def test_quarter_bend_is_the_limit_of_straight_pipes(section, tol_p):
     that the polygon's corners leave out (they keep one pressure): measured
     2.1e-5, and absent with nu = 0, where 2e-6 holds for the pressure too.
     """
-    Hb = F._arc_frf(F.arc_flow_model(V, section=section))
-    H0 = F._arc_frf(F.arc_flow_model(0.0, section=section))
+    Hb = F.arc_responses(F.arc_flow_model(V, section=section))
+    H0 = F.arc_responses(F.arc_flow_model(0.0, section=section))
     lim = F.polygon_limit(V, section)
     err = np.max(np.abs(Hb / lim[1] - 1.0), axis=1)          # ux, uy, rz, p
     effect = np.max(np.abs(Hb / H0 - 1.0), axis=1)
@@ -126,10 +126,10 @@ def test_the_polygons_pressure_residual_is_the_poisson_bernoulli_term(monkeypatc
     import pipefsi.elements.flow as flow
     from pipefsi.elements.bend import add_curvature
     lim = F.polygon_limit(V, F.SECTION)
-    full = np.max(np.abs(F._arc_frf(F.arc_flow_model(V, section=F.SECTION))[3] / lim[1, 3] - 1))
+    full = np.max(np.abs(F.arc_responses(F.arc_flow_model(V, section=F.SECTION))[3] / lim[1, 3] - 1))
     assert 1e-5 < full < 1e-4             # the term is there, at its order rho V^2 alpha kappa
     monkeypatch.setattr(flow, "_bend_flow_terms", lambda A, p, V, w, kappa: add_curvature(A, kappa))
-    Hb = F._arc_frf(F.arc_flow_model(V, section=F.SECTION))
+    Hb = F.arc_responses(F.arc_flow_model(V, section=F.SECTION))
     assert np.max(np.abs(Hb / lim[1] - 1.0)) < 2e-6
 
 
@@ -172,9 +172,9 @@ def test_undamped_bend_with_flow_has_real_modes_complex_shapes_and_reversal_symm
 
 def _quarter(V_bend, V_pipe, tension=0.0, fix_corner=False):
     pos = {"A": (0.0, -1.0, 0.0), "B0": (R, 0.0, 0.0), "B1": (0.0, R, 0.0)}
-    nodes = [Node("A", (R, -1.0, 0.0), fixed=F._CLAMPED, fluid="closed"),
+    nodes = [Node("A", (R, -1.0, 0.0), fixed=F.CLAMPED, fluid="closed"),
              Node("B0", pos["B0"], fixed=("ux", "uy", "uz") if fix_corner else ()),
-             Node("B1", pos["B1"], fixed=F._CLAMPED, fluid="closed")]
+             Node("B1", pos["B1"], fixed=F.CLAMPED, fluid="closed")]
     els = [Pipe("P", "A", "B0", F.SECTION, mean_velocity=V_pipe, mean_tension=tension),
            Bend("B", "B0", "B1", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=V_bend)]
     return Model(F.WATER, nodes, els)
@@ -194,7 +194,7 @@ def test_steady_state_of_the_bend_is_checked_at_its_nodes():
         _quarter(V, V, fix_corner=True)     # the corner's support takes the thrust
         _quarter(0.0, 0.0)                  # no flow
     # a bend discharging at a free line end: the jet would bend it in the steady state
-    nodes = [Node("A", (R, 0.0, 0.0), fixed=F._CLAMPED, fluid="closed"),
+    nodes = [Node("A", (R, 0.0, 0.0), fixed=F.CLAMPED, fluid="closed"),
              Node("B", (0.0, R, 0.0), fluid="open")]
     with pytest.raises(ModelError, match=r"node 'B'.*out of the network here"):
         Model(F.WATER, nodes, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0),
@@ -252,11 +252,11 @@ mean_velocity = "20 m/s"
 def test_bend_with_flow_from_the_model_file_and_the_command_line(tmp_path):
     m = loads(_FILE)
     assert m.mean_velocity("B1") == 20.0 and m.steady_combined_force("B1") == 0.0
-    ref = F._arc_frf(F.arc_flow_model(V))
+    ref = F.arc_responses(F.arc_flow_model(V))
     from pipefsi.analysis import frequency_response
     ds = frequency_response(m, np.array(F.BEND_FREQUENCIES), excite="C:fx",
-                            respond=list(F._ARC_RESPONSES))
-    got = np.array([ds[k].values for k in F._ARC_RESPONSES])
+                            respond=list(F.ARC_RESPONSES))
+    got = np.array([ds[k].values for k in F.ARC_RESPONSES])
     assert np.allclose(got, ref, rtol=1e-12, atol=0.0)       # the same model, two routes
     path = tmp_path / "bend.toml"
     path.write_text(_FILE)

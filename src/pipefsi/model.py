@@ -698,6 +698,14 @@ class Model:
         from .variants import replace_path  # local import: variants builds on Model
         return replace_path(self, path, value)
 
+    def _line_element(self, element: str, what: str) -> Pipe:
+        """Line element ``element`` (pipe, hose or bend), or a ModelError naming ``what``
+        an orifice does not have."""
+        el = self.element(element)
+        if not isinstance(el, Pipe):
+            raise ModelError(f"element '{element}': an orifice has no {what}")
+        return el
+
     def mean_velocity(self, element: str) -> float:
         """Mean velocity of the liquid [m/s] in line element ``element`` along its axis.
 
@@ -713,9 +721,7 @@ class Model:
         -------
         float
         """
-        el = self.element(element)
-        if not isinstance(el, Pipe):
-            raise ModelError(f"element '{element}': an orifice has no mean velocity")
+        el = self._line_element(element, "mean velocity")
         return self._velocities.get(element, el.mean_velocity)
 
     def effective_tension(self, element: str) -> float:
@@ -735,9 +741,7 @@ class Model:
         -------
         float
         """
-        el = self.element(element)
-        if not isinstance(el, Pipe):
-            raise ModelError(f"element '{element}': an orifice has no axial tension")
+        el = self._line_element(element, "axial tension")
         if isinstance(el, Bend) or (el.mean_pressure == 0.0 and el.mean_tension == 0.0):
             return 0.0
         from .elements.flow import effective_tension
@@ -901,9 +905,7 @@ class Model:
         -------
         float
         """
-        el = self.element(element)
-        if not isinstance(el, Pipe):
-            raise ModelError(f"element '{element}': an orifice has no combined force")
+        el = self._line_element(element, "combined force")
         V = self.mean_velocity(element)
         Af = el.section.fluid_area
         if isinstance(el, Bend):

@@ -46,7 +46,9 @@ __all__ = ["flow_line_model", "euler_flow_frequency", "galerkin_pinned_frequenci
            "divergence_rows", "frequency_rows", "convection_rows", "u_factor",
            "pressurisation_rows", "pressurised_critical_u", "tensioned_beam_frequency",
            "PRESSURE_LOADS", "arc_flow_model", "polygon_flow_model", "polygon_limit",
-           "poisson_free_section", "bend_rows", "bend_polygon_rows", "semicircle_rows"]
+           "poisson_free_section", "bend_rows", "bend_polygon_rows", "semicircle_rows",
+           "arc_responses", "ARC_RESPONSES", "CLAMPED", "BEND_RADIUS", "BEND_VELOCITY",
+           "BEND_FREQUENCIES", "POLYGON_PIECES", "SEMICIRCLE_RADIUS", "plot_bend"]
 
 STEEL = Material(density=7800.0, youngs_modulus=2.0e11, poisson_ratio=0.3, name="steel")
 WATER = Fluid(density=1000.0, bulk_modulus=2.2e9)
@@ -569,7 +571,8 @@ SEMICIRCLE_RADIUS = 6.0
 BEND_FREQUENCIES = (0.7, 1.9, 3.3, 7.7, 13.1)
 #: pieces of the polygons whose Richardson extrapolation is the reference
 POLYGON_PIECES = (32, 64, 128)
-_CLAMPED = ("ux", "uy", "uz", "rx", "ry", "rz")
+#: restraints of a clamped node
+CLAMPED = ("ux", "uy", "uz", "rx", "ry", "rz")
 
 
 def poisson_free_section(section: Section = SECTION) -> Section:
@@ -583,8 +586,8 @@ def arc_flow_model(V: float, angle: float = 0.5 * math.pi, radius: float = BEND_
     """An arc of ``angle`` [rad] about the origin in the x-y plane, two equal bends
     A-C-B with mean velocity ``V`` [m/s], clamped and closed at A and B."""
     pos = [(radius * math.cos(a), radius * math.sin(a), 0.0) for a in (0.0, angle / 2, angle)]
-    nodes = [Node("A", pos[0], fixed=_CLAMPED, fluid="closed"), Node("C", pos[1]),
-             Node("B", pos[2], fixed=_CLAMPED, fluid="closed")]
+    nodes = [Node("A", pos[0], fixed=CLAMPED, fluid="closed"), Node("C", pos[1]),
+             Node("B", pos[2], fixed=CLAMPED, fluid="closed")]
     from ..model import Bend
     els = [Bend("B1", "A", "C", section, center=(0.0, 0.0, 0.0), mean_velocity=V),
            Bend("B2", "C", "B", section, center=(0.0, 0.0, 0.0), mean_velocity=V)]
@@ -602,7 +605,7 @@ def polygon_flow_model(V: float, n: int, angle: float = 0.5 * math.pi,
     names[n // 2] = "C"
     names[0], names[n] = "A", "B"
     nodes = [Node(nm, (radius * math.cos(t), radius * math.sin(t), 0.0),
-                  fixed=_CLAMPED if i in (0, n) else (),
+                  fixed=CLAMPED if i in (0, n) else (),
                   fluid="closed" if i in (0, n) else None) for i, (nm, t) in enumerate(zip(names, a))]
     gamma = fluid.density * section.fluid_area * V ** 2
     els = [Pipe(f"P{i}", names[i], names[i + 1], section, mean_velocity=V, mean_tension=gamma)
@@ -610,21 +613,22 @@ def polygon_flow_model(V: float, n: int, angle: float = 0.5 * math.pi,
     return Model(fluid, nodes, els, name=f"polygon of {n}, V = {V:g} m/s")
 
 
-_ARC_RESPONSES = ("C:ux", "C:uy", "C:rz", "C:p")
+#: the responses of :func:`arc_responses`
+ARC_RESPONSES = ("C:ux", "C:uy", "C:rz", "C:p")
 
 
-def _arc_frf(model: Model) -> np.ndarray:
+def arc_responses(model: Model) -> np.ndarray:
     """In-plane responses at C to a force ``fx`` at C, ``(4, n_freq)`` complex."""
     from ..analysis import frequency_response
     ds = frequency_response(model, np.array(BEND_FREQUENCIES), excite="C:fx",
-                            respond=list(_ARC_RESPONSES))
-    return np.array([np.asarray(ds[k].values) for k in _ARC_RESPONSES])
+                            respond=list(ARC_RESPONSES))
+    return np.array([np.asarray(ds[k].values) for k in ARC_RESPONSES])
 
 
 def polygon_limit(V: float, section: Section = SECTION) -> np.ndarray:
     """Richardson extrapolation of the polygons' responses (error ``O(n^-2)``, :data:`POLYGON_PIECES`),
     ``(2, 4, n_freq)``: from the first two and from the last two polygons."""
-    H = [_arc_frf(polygon_flow_model(V, n, section=section)) for n in POLYGON_PIECES]
+    H = [arc_responses(polygon_flow_model(V, n, section=section)) for n in POLYGON_PIECES]
     return np.array([(4 * H[1] - H[0]) / 3, (4 * H[2] - H[1]) / 3])
 
 
@@ -634,11 +638,11 @@ def bend_polygon_rows():
     rows = []
     data = {}
     for label, sec in (("nu = 0", poisson_free_section()), ("nu = 0.3", SECTION)):
-        Hb = _arc_frf(arc_flow_model(BEND_VELOCITY, section=sec))
-        H0 = _arc_frf(arc_flow_model(0.0, section=sec))
+        Hb = arc_responses(arc_flow_model(BEND_VELOCITY, section=sec))
+        H0 = arc_responses(arc_flow_model(0.0, section=sec))
         lim = polygon_limit(BEND_VELOCITY, sec)
         data[label] = (Hb, H0, lim)
-        for i, q in enumerate(_ARC_RESPONSES):
+        for i, q in enumerate(ARC_RESPONSES):
             err = float(np.max(np.abs(Hb[i] / lim[1, i] - 1.0)))
             effect = float(np.max(np.abs(Hb[i] / H0[i] - 1.0)))
             if q == "C:p" and label == "nu = 0.3":
