@@ -144,3 +144,33 @@ def test_system_with_values_equals_a_fresh_one(name):
         b = [m.toarray() for m in NodalSystem(variant, 2000.0, interior=True).matrices(w)]
         for x, y in zip(a, b):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-14 * np.abs(y).max())
+
+
+@pytest.mark.parametrize("height", [2.9, 3.1, 4.4, 6.2, 9.0])
+def test_stacked_cells_of_a_growing_search_keep_their_levels_off_the_real_axis(height):
+    """A growing search (models with flow) stacks columns symmetric about the real
+    axis, where an undamped model with flow has its eigenvalues: no level may lie
+    on it, for any shift of the levels.  (An even stack put its middle level on
+    the axis; the clamped semicircle with flow of examples/bend_with_flow.toml
+    then failed with 'could not place contours away from eigenvalues'.)"""
+    for shift in (0.0, 0.29, -0.4, 0.4, 0.18):
+        cell = eigen._Cell(1.0, 2.0, -height / 2, height / 2, shift=shift)
+        subs = cell.stack(True)
+        assert len(subs) % 2 == 1
+        assert subs[0].y0 == cell.y0 and subs[-1].y1 == cell.y1
+        h = height / len(subs)
+        for sub in subs[1:]:
+            assert abs(sub.y0) >= 0.09 * h        # levels stay off the axis by 0.1 of a cell
+
+
+def test_undamped_semicircle_with_flow_finds_its_real_modes():
+    """The example that exposed the even stack, to 30 Hz: all modes real, and those
+    below 10 Hz the same as a search to 10 Hz finds (other cells, other levels);
+    Newton refines each to ~1e-12, so 1e-9 leaves room for the conditioning."""
+    m = pf.io.load(Path(__file__).resolve().parents[1] / "examples" / "bend_with_flow.toml")
+    ds = pf.natural_frequencies(m, f_max=30.0)
+    assert np.max(np.abs(ds.damping_ratio.values)) < 1e-9
+    low = pf.natural_frequencies(m, f_max=10.0).omega.values
+    w = ds.omega.values
+    w = w[w.real < 2 * np.pi * 10.0]
+    assert w.size == low.size and np.allclose(w, low, rtol=1e-9, atol=0.0)

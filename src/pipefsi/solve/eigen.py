@@ -296,6 +296,12 @@ class _Cell:
         h = self.y1 - self.y0
         w = self.x1 - self.x0
         nv = max(1, int(math.ceil(h / (1.5 * w)))) if damped else 1
+        if nv % 2 == 0 and self.y0 == -self.y1:
+            # a column of a growing search is symmetric about the real axis, where an
+            # undamped model with flow has its eigenvalues: with an even count the
+            # middle level would lie on it (and a shifted one next to it); an odd
+            # count keeps the axis inside the middle cell (|shift| <= 0.4 < 1/2)
+            nv += 1
         if nv == 1:
             return [self]
         levels = [self.y0] + [self.y0 + (i + self.shift) * h / nv for i in range(1, nv)] + [self.y1]
