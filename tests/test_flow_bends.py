@@ -27,7 +27,7 @@ from pipefsi.elements.line import BendKernel, FlowKernel, line_kernel
 from pipefsi.elements.straight import BLOCKS, line_properties
 from pipefsi.errors import SteadyStateWarning
 from pipefsi.io.modelfile import loads
-from pipefsi.model import Bend, Model, Node, Pipe
+from pipefsi.model import Bend, Model, Node, Orifice, Pipe
 from pipefsi.verify import flow as F
 
 R = F.BEND_RADIUS
@@ -170,11 +170,11 @@ def test_undamped_bend_with_flow_has_real_modes_complex_shapes_and_reversal_symm
     assert np.allclose(back.frequency.values, ds.frequency.values, rtol=1e-9, atol=0.0)
 
 
-def _quarter(V_bend, V_pipe, tension=0.0, fix_corner=False):
-    pos = {"A": (0.0, -1.0, 0.0), "B0": (R, 0.0, 0.0), "B1": (0.0, R, 0.0)}
+def _quarter(V_bend, V_pipe, tension=0.0, fix_corner=()):
+    """A straight pipe along +y from A into B0, then a quarter bend B0 -> B1."""
     nodes = [Node("A", (R, -1.0, 0.0), fixed=F.CLAMPED, fluid="closed"),
-             Node("B0", pos["B0"], fixed=("ux", "uy", "uz") if fix_corner else ()),
-             Node("B1", pos["B1"], fixed=F.CLAMPED, fluid="closed")]
+             Node("B0", (R, 0.0, 0.0), fixed=fix_corner),
+             Node("B1", (0.0, R, 0.0), fixed=F.CLAMPED, fluid="closed")]
     els = [Pipe("P", "A", "B0", F.SECTION, mean_velocity=V_pipe, mean_tension=tension),
            Bend("B", "B0", "B1", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=V_bend)]
     return Model(F.WATER, nodes, els)
@@ -191,16 +191,88 @@ def test_steady_state_of_the_bend_is_checked_at_its_nodes():
     with warnings.catch_warnings():
         warnings.simplefilter("error", SteadyStateWarning)
         _quarter(V, V, tension=gamma)       # its effective tension is rho_f Af V^2
-        _quarter(V, V, fix_corner=True)     # the corner's support takes the thrust
+        _quarter(V, V, fix_corner=("ux", "uy", "uz"))   # the corner's support takes the thrust
         _quarter(0.0, 0.0)                  # no flow
+    # below atmospheric pressure the thrust is |p| Af + rho_f Af V^2 (p Af + ... < 0 here)
+    Af, Vv = F.SECTION.fluid_area, 5.0
+    p_vac = -2.0 * F.WATER.density * Vv ** 2                 # -0.5 bar
+    gamma_v = F.WATER.density * Af * Vv ** 2
+    assert p_vac * Af + gamma_v < 0
+    nodes_v = [Node("A", (R, -1.0, 0.0), fixed=F.CLAMPED, fluid="closed"), Node("B0", (R, 0.0, 0.0)),
+               Node("B1", (0.0, R, 0.0), fixed=F.CLAMPED, fluid="closed")]
+
+    def vacuum(tension):
+        return Model(F.WATER, nodes_v, [
+            Pipe("P", "A", "B0", F.SECTION, mean_velocity=Vv, mean_pressure=p_vac,
+                 mean_tension=tension, axial_restraint="sliding"),
+            Bend("B", "B0", "B1", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=Vv,
+                 mean_pressure=p_vac)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        m = vacuum(gamma_v + p_vac * Af)        # T_e = T - p Af = gamma: balanced
+        assert abs(m.steady_combined_force("P")) < 1e-12 * gamma_v
+    with pytest.warns(SteadyStateWarning, match="node 'B0'"):
+        vacuum(0.0)
+    # a support that holds only the direction of the unbalanced force takes it: the
+    # pipe runs along y into B0, so its combined force acts along y there
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        _quarter(V, V, fix_corner=("uy",))
+    with pytest.warns(SteadyStateWarning, match="along the free uy"):
+        _quarter(V, V, fix_corner=("ux", "uz"))
     # a bend discharging at a free line end: the jet would bend it in the steady state
     nodes = [Node("A", (R, 0.0, 0.0), fixed=F.CLAMPED, fluid="closed"),
              Node("B", (0.0, R, 0.0), fluid="open")]
     with pytest.raises(ModelError, match=r"node 'B'.*out of the network here"):
         Model(F.WATER, nodes, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0),
                                     mean_velocity=V)])
+    # through an orifice at the bend's end (one rigid body with the next node): the
+    # orifice's far side is a free line end, so the flow leaves the network there
+    nodes_o = [Node("A", (R, 0.0, 0.0), fixed=F.CLAMPED, fluid="closed"), Node("B", (0.0, R, 0.0)),
+               Node("D", (0.0, R, 0.0), fluid="open")]
+    with pytest.raises(ModelError, match=r"node 'B' \(with D, joined by an orifice\).*out of"):
+        Model(F.WATER, nodes_o, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0), mean_velocity=V),
+                                 Orifice("O", "B", "D", resistance=1e6)])
+    # ... and the balance is taken over both sides of the orifice
+    nodes_o2 = nodes_o[:2] + [Node("D", (0.0, R, 0.0)),
+                              Node("E", (-1.0, R, 0.0), fixed=F.CLAMPED, fluid="closed")]
+    pipe_e = lambda T: Pipe("P", "D", "E", F.SECTION, mean_velocity=V, mean_tension=T)
+    with pytest.warns(SteadyStateWarning, match=r"node 'B' \(with D"):
+        Model(F.WATER, nodes_o2, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0), mean_velocity=V),
+                                  Orifice("O", "B", "D", resistance=1e6), pipe_e(0.0)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        Model(F.WATER, nodes_o2, [Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0), mean_velocity=V),
+                                  Orifice("O", "B", "D", resistance=1e6), pipe_e(gamma)])
     with pytest.raises(ModelError, match="'mean_tension' is not supported on a bend"):
         Bend("B1", "A", "B", F.SECTION, center=(0, 0, 0), mean_velocity=V, mean_tension=1.0)
+
+
+def test_steady_balance_takes_each_line_along_its_own_direction_once_per_node():
+    """Two collinear pipes through a node, each with the combined force -rho_f Af V^2,
+    cancel (each pulls along its own outward tangent), and a bend leaving the node
+    adds nothing: no warning.  A node where two bends meet a straight branch warns
+    once, naming both bends."""
+    clamp = dict(fixed=F.CLAMPED, fluid="closed")
+    nodes = [Node("W", (-1.0, 0.0, 0.0), **clamp), Node("C", (0.0, 0.0, 0.0)),
+             Node("E", (1.0, 0.0, 0.0), **clamp), Node("D", (R, R, 0.0), **clamp)]
+    els = [Pipe("P1", "W", "C", F.SECTION, mean_velocity=V),
+           Pipe("P2", "C", "E", F.SECTION, mean_velocity=V),
+           Bend("B", "C", "D", F.SECTION, center=(0.0, R, 0.0), mean_velocity=V)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SteadyStateWarning)
+        m = Model(F.WATER, nodes, els)
+    assert m.steady_combined_force("P1") < 0.0 and m.steady_combined_force("B") == 0.0
+    nodes = [Node("A", (R, 0.0, 0.0), **clamp), Node("C", (0.0, R, 0.0)),
+             Node("D", (-R, 0.0, 0.0), **clamp), Node("T", (0.0, 2 * R, 0.0), **clamp)]
+    els = [Bend("B1", "A", "C", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=V),
+           Bend("B2", "C", "D", F.SECTION, center=(0.0, 0.0, 0.0), mean_velocity=V),
+           Pipe("P", "C", "T", F.SECTION, mean_velocity=V)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        Model(F.WATER, nodes, els)
+    steady = [w for w in caught if issubclass(w.category, SteadyStateWarning)]
+    assert len(steady) == 1 and "bends 'B1', 'B2' are" in str(steady[0].message)
 
 
 _FILE = """

@@ -196,11 +196,9 @@ def _cmd_check(args) -> int:
             print(f"  {el.element_type} {el.name:<8} {el.start} -> {el.end}: mean velocity "
                   f"{model.mean_velocity(el.name):.4g} m/s (docs/flow.md)")
         if el.element_type == "bend" and model.mean_velocity(el.name):
-            V = model.mean_velocity(el.name)
-            Af = el.section.fluid_area
-            T = el.mean_pressure * Af + model.fluid.density * Af * V ** 2
-            print(f"  bend {el.name:<8} {el.start} -> {el.end}: mean velocity {V:.4g} m/s, "
-                  f"membrane steady state: wall tension {T:.4g} N (docs/flow.md#bends)")
+            print(f"  bend {el.name:<8} {el.start} -> {el.end}: mean velocity "
+                  f"{model.mean_velocity(el.name):.4g} m/s, membrane steady state: wall tension "
+                  f"{model.steady_wall_tension(el.name):.4g} N (docs/flow.md#bends)")
         if el.element_type in ("pipe", "hose") and (el.mean_pressure or el.mean_tension):
             print(f"  {el.element_type} {el.name:<8} {el.start} -> {el.end}: mean pressure "
                   f"{el.mean_pressure:.4g} Pa, mean tension {el.mean_tension:.4g} N, "

@@ -11,19 +11,21 @@ node is an area change -- all handled by the node rules of
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .elements.point import Accumulator, Orifice
-from .errors import ModelError
+from .errors import ModelError, SteadyStateWarning
 from . import schema
 from .materials import Fluid, Section
 from .state import NODE_DOFS
 
 __all__ = ["Node", "Pipe", "Hose", "Bend", "Orifice", "Accumulator", "Model", "Element",
-           "FLEXIBILITY_RULES", "UNAVAILABLE_FLEXIBILITY_RULES", "flexibility_rule_error"]
+           "FLEXIBILITY_RULES", "UNAVAILABLE_FLEXIBILITY_RULES", "flexibility_rule_error",
+           "STEADY_BALANCE_TOL"]
 
 _POS_TOL = 1e-9  # m: positions closer than this coincide
 _POS_MAX = 1e7   # m: beyond any pipeline (and safe from overflow in lengths)
@@ -888,14 +890,37 @@ class Model:
             if n_ends == 1:
                 self._validate_flow_end(nd, self._elements[self.ends(nd.name)[0][0]])
 
+    def steady_wall_tension(self, element: str) -> float:
+        """Steady axial tension of the wall [N] of line element ``element``.
+
+        A straight line: ``T_e + p Af`` (:meth:`effective_tension`: the given
+        ``mean_tension`` with the pressure's Poisson part).  A bend with flow:
+        ``p Af + rho_f Af V^2``, its membrane steady state, in which the wall
+        carries the turning flow's thrust (docs/flow.md#bends).  A bend at
+        rest: 0 (its wall is taken to carry no steady force).
+
+        Parameters
+        ----------
+        element : str
+
+        Returns
+        -------
+        float
+        """
+        el = self._line_element(element, "wall tension")
+        Af = el.section.fluid_area
+        if isinstance(el, Bend):
+            V = self.mean_velocity(element)
+            return 0.0 if V == 0.0 else el.mean_pressure * Af + self.fluid.density * Af * V ** 2
+        return self.effective_tension(element) + el.mean_pressure * Af
+
     def steady_combined_force(self, element: str) -> float:
         """Steady combined force ``T_wall - p Af - rho_f Af V^2`` [N] of line element ``element``.
 
-        The wall's steady tension less the liquid's pressure force and
-        momentum flux (Païdoussis 1998, vol. 1, sec. 6.2: ``Pi_0``): for a
-        straight line ``T_e - rho_f Af V^2`` (:meth:`effective_tension`); for a
-        bend with flow 0, its membrane steady state (docs/flow.md#bends); for a
-        bend at rest ``-p Af`` (its wall is taken to carry no steady force).
+        The wall's steady tension (:meth:`steady_wall_tension`) less the
+        liquid's pressure force and momentum flux (Païdoussis 1998, vol. 1,
+        sec. 6.2: ``Pi_0``): ``T_e - rho_f Af V^2`` for a straight line, 0 for
+        a bend with flow, ``-p Af`` for a bend at rest.
 
         Parameters
         ----------
@@ -906,56 +931,93 @@ class Model:
         float
         """
         el = self._line_element(element, "combined force")
-        V = self.mean_velocity(element)
         Af = el.section.fluid_area
-        if isinstance(el, Bend):
-            return 0.0 if V != 0.0 else -el.mean_pressure * Af
-        return self.effective_tension(element) - self.fluid.density * Af * V ** 2
+        V = self.mean_velocity(element)
+        return (self.steady_wall_tension(element) - el.mean_pressure * Af
+                - self.fluid.density * Af * V ** 2)
+
+    def _rigid_groups(self) -> dict[str, tuple[str, ...]]:
+        """Each node's group of nodes joined by orifices (one massless rigid body)."""
+        parent = {n: n for n in self._nodes}
+
+        def root(n):
+            while parent[n] != n:
+                n = parent[n]
+            return n
+        for el in self._elements.values():
+            if isinstance(el, Orifice):
+                parent[root(el.start)] = root(el.end)
+        groups: dict[str, list[str]] = {}
+        for n in self._nodes:
+            groups.setdefault(root(n), []).append(n)
+        return {n: tuple(groups[root(n)]) for n in self._nodes}
 
     def _check_bend_steady_states(self) -> None:
-        """Refuse a bend with flow ending at a free outlet; warn where the steady
-        combined forces at a free end node of such a bend do not balance to
-        :data:`STEADY_BALANCE_TOL` of its thrust
-        (:class:`~pipefsi.errors.SteadyStateWarning`, docs/flow.md#bends)."""
-        for el in self._elements.values():
-            if not isinstance(el, Bend) or self.mean_velocity(el.name) == 0.0:
-                continue
+        """The membrane steady state of the bends with flow, checked at their end nodes.
+
+        At each end node of such a bend (with the nodes an orifice joins to it:
+        one rigid body) the steady combined forces of the lines there, less the
+        components that the node's fixed translations take, must balance to
+        :data:`STEADY_BALANCE_TOL` of the largest thrust ``|p| Af + rho_f Af V^2``
+        of the bends there; else one :class:`~pipefsi.errors.SteadyStateWarning`
+        per node.  A bend whose flow leaves the network at a free line end is
+        refused (docs/flow.md#bends).
+        """
+        bends = [el for el in self._elements.values()
+                 if isinstance(el, Bend) and self.mean_velocity(el.name) != 0.0]
+        if not bends:
+            return
+        groups = self._rigid_groups()
+        seen = set()
+        for el in bends:
             for node in (el.start, el.end):
-                nd = self._nodes[node]
-                if {"ux", "uy", "uz"} <= set(nd.fixed):
-                    continue                              # the support takes the thrust
-                ends = self.ends(node)
-                if len(ends) == 1:
-                    raise ModelError(
-                        f"node '{node}': bend '{el.name}' carries a mean flow out of the network "
-                        "here, and ux, uy, uz are not all fixed; the jet's thrust would bend it "
-                        "in the steady state, which is not modelled (docs/flow.md#bends): fix "
-                        "ux, uy and uz here, or end the line with a straight pipe")
-                if any(not isinstance(self._elements[n], Pipe) for n, _ in ends):
-                    continue                              # an orifice: its steady force is not modelled
-                total = np.zeros(3)
-                for name, sign in ends:
-                    s = 0.0 if sign > 0 else self.length(name)
-                    outward = sign * self.frame(name, s)[:, 2]   # into the element, away from the node
-                    total += self.steady_combined_force(name) * outward
-                Af = el.section.fluid_area
-                thrust = (el.mean_pressure * Af
-                          + self.fluid.density * Af * self.mean_velocity(el.name) ** 2)
-                if np.linalg.norm(total) > STEADY_BALANCE_TOL * thrust:
-                    import warnings
-                    from .errors import SteadyStateWarning
-                    fix = [f"mean_tension = {e.mean_tension - self.steady_combined_force(n):.6g} N "
-                           f"on '{n}'" for n, _ in ends
-                           if not isinstance(e := self._elements[n], Bend)
-                           and self.steady_combined_force(n) != 0.0]
-                    warnings.warn(SteadyStateWarning(
-                        f"node '{node}': bend '{el.name}' is modelled about its membrane steady "
-                        f"state (wall tension p Af + rho_f Af V^2 = {thrust:.4g} N), but the "
-                        "steady combined forces T_wall - p Af - rho_f Af V^2 of the lines here "
-                        f"leave {np.linalg.norm(total):.4g} N unbalanced (docs/flow.md#bends); "
-                        "fix ux, uy, uz here, or give the straight lines here the effective "
-                        "tension rho_f Af V^2" + (f" ({', '.join(fix)})" if fix else "")),
-                        stacklevel=3)
+                if groups[node] in seen:
+                    continue
+                seen.add(groups[node])
+                self._check_steady_balance(node, groups[node])
+
+    def _check_steady_balance(self, node: str, group: tuple[str, ...]) -> None:
+        """One end node of a bend with flow (:meth:`_check_bend_steady_states`)."""
+        held = {d for n in group for d in self._nodes[n].fixed} & {"ux", "uy", "uz"}
+        if len(held) == 3:
+            return                                      # the support takes the thrust
+        ends = [(name, sign) for n in group for name, sign in self.ends(n)
+                if isinstance(self._elements[name], Pipe)]
+        flowing = [name for name, _ in ends if isinstance(self._elements[name], Bend)
+                   and self.mean_velocity(name) != 0.0]
+        where = f"node '{node}'" + (f" (with {', '.join(n for n in group if n != node)}, "
+                                    "joined by an orifice)" if len(group) > 1 else "")
+        if len(ends) == 1:
+            raise ModelError(
+                f"{where}: bend '{flowing[0]}' carries a mean flow out of the network here, "
+                f"and {', '.join(d for d in ('ux', 'uy', 'uz') if d not in held)} are free; the "
+                "jet's thrust would bend it in the steady state, which is not modelled "
+                "(docs/flow.md#bends): fix ux, uy and uz here, or end the line with a "
+                "straight pipe")
+        total = np.zeros(3)
+        for name, sign in ends:
+            s = 0.0 if sign > 0 else self.length(name)
+            outward = sign * self.frame(name, s)[:, 2]   # into the element, away from the node
+            total += self.steady_combined_force(name) * outward
+        for d in held:                                   # the support's share
+            total["xyz".index(d[1])] = 0.0
+        thrust = max(abs(self._elements[n].mean_pressure) * self._elements[n].section.fluid_area
+                     + self.fluid.density * self._elements[n].section.fluid_area
+                     * self.mean_velocity(n) ** 2 for n in flowing)
+        if np.linalg.norm(total) <= STEADY_BALANCE_TOL * thrust:
+            return
+        fix = [f"mean_tension = {self._elements[n].mean_tension - self.steady_combined_force(n):.6g}"
+               f" N on '{n}'" for n, _ in ends if not isinstance(self._elements[n], Bend)
+               and self.steady_combined_force(n) != 0.0]
+        free = ", ".join(d for d in ("ux", "uy", "uz") if d not in held)
+        warnings.warn(SteadyStateWarning(
+            f"{where}: bend{'s' if len(flowing) > 1 else ''} {', '.join(repr(n) for n in flowing)} "
+            f"{'are' if len(flowing) > 1 else 'is'} modelled about the membrane steady state (wall tension p Af + rho_f Af V^2), but "
+            "the steady combined forces T_wall - p Af - rho_f Af V^2 of the lines here leave "
+            f"{np.linalg.norm(total):.4g} N unbalanced along the free {free} "
+            "(docs/flow.md#bends); fix these translations here, or give the straight lines "
+            "here the effective tension rho_f Af V^2" + (f" ({', '.join(fix)})" if fix else "")),
+            stacklevel=4)
 
     def _validate_flow_end(self, nd: "Node", el, velocity: float | None = None) -> None:
         """An inlet of an element with flow must hold its translations (docs/flow.md#ends).
