@@ -163,8 +163,10 @@ def test_stacked_cells_of_a_growing_search_keep_their_levels_off_the_real_axis(h
             assert abs(sub.y0) >= 0.09 * h        # levels stay off the axis by 0.1 of a cell
 
 
+@pytest.mark.slow
 def test_undamped_semicircle_with_flow_finds_its_real_modes():
-    """The example that exposed the even stack, to 30 Hz: all modes real, and those
+    """The example that exposed the even stack, to 30 Hz (slow: 8 s; the example
+    test of tests/test_modelfile.py takes it to 100 Hz): all modes real, and those
     below 10 Hz the same as a search to 10 Hz finds (other cells, other levels);
     Newton refines each to ~1e-12, so 1e-9 leaves room for the conditioning."""
     m = pf.io.load(Path(__file__).resolve().parents[1] / "examples" / "bend_with_flow.toml")

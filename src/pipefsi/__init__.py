@@ -24,6 +24,7 @@ _LAZY = {
     "Accumulator": ".elements.point", "Orifice": ".elements.point",
     "ModelError": ".errors", "PipefsiError": ".errors", "SolverError": ".errors",
     "PipefsiWarning": ".errors", "RangeWarning": ".errors", "MemoryEstimateError": ".errors",
+    "SteadyStateWarning": ".errors",
     "Fluid": ".materials", "Material": ".materials", "Section": ".materials",
     "Hose": ".model", "Model": ".model", "Node": ".model", "Pipe": ".model",
     "transient": ".timedomain",
@@ -39,7 +40,7 @@ __all__ = [
     "sweep", "sensitivities", "calibrate", "report",
     "KelvinVoigtCreep", "Prony", "FractionalZener", "fit_prony",
     "PipefsiError", "ModelError", "SolverError", "MemoryEstimateError", "PipefsiWarning",
-    "RangeWarning", "__version__", "io", "plot",
+    "RangeWarning", "SteadyStateWarning", "__version__", "io", "plot",
     "studies",
 ]
 
@@ -48,7 +49,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from .analysis import frequency_response, is_damped, mode_shapes, natural_frequencies
     from .elements.point import Accumulator, Orifice
     from .errors import (MemoryEstimateError, ModelError, PipefsiError, PipefsiWarning,
-                         RangeWarning, SolverError)
+                         RangeWarning, SolverError, SteadyStateWarning)
     from .htmlreport import report
     from .materials import Fluid, Material, Section
     from .model import Hose, Model, Node, Pipe

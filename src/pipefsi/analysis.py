@@ -141,7 +141,9 @@ def divergence_count(model: Model) -> int:
     """Number of static (divergence) instabilities of a model with mean flow or prestress.
 
     At ``omega = 0`` the gyroscopic terms vanish and the node stiffness
-    ``K(0)`` is real symmetric: the line is a beam under the compressive
+    ``K(0)`` is real symmetric (to ~1e-5 relative where the flow turns, in
+    bends and at corners: docs/flow.md#bends; the count takes the symmetric
+    part of the pivots): the line is a beam under the compressive
     centrifugal load ``rho_f Af V^2`` less its static effective tension
     (docs/flow.md#pressurisation-and-tension).  The Wittrick-Williams count at
     ``omega = 0`` (negative eigenvalues of ``K(0)`` by Sylvester's law on the

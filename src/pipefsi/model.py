@@ -292,8 +292,10 @@ class Bend(Pipe):
         ``mean_pressure`` (isotropic walls only).  Default 1 (no ovalisation).
         ``"B31J"`` is refused (:data:`UNAVAILABLE_FLEXIBILITY_RULES`).
     mean_pressure : float, optional
-        Mean gauge pressure [Pa] for the pressure correction of the rules
-        (keyword only); in a bend it enters nothing else (docs/flow.md).
+        Mean gauge pressure [Pa] (keyword only): the pressure correction of
+        the rules and, with flow, the wall tension of the membrane steady
+        state (:meth:`Model.steady_wall_tension`, docs/flow.md#bends); the
+        field equations do not depend on it.
     mean_velocity : float, optional
         Mean velocity of the liquid along the arc [m/s] (keyword only): the
         bend is linearised about its membrane steady state, whose wall

@@ -443,7 +443,7 @@ PARAMETERS: tuple[Parameter, ...] = (
             "static mean gauge pressure `p̄` of the liquid (inside above outside). Pipe or "
             "hose: the pressurisation term of bending, with `axial_restraint` "
             "(docs/flow.md#pressurisation-and-tension); bend: the flexibility rule's "
-            "pressure correction only",
+            "pressure correction and, with flow, the steady wall tension (docs/flow.md#bends)",
             Bound(-101325.0, INF, True, reason="the absolute pressure of a liquid is not "
                   "negative (a gauge pressure against an atmospheric outside)")),
     _number("pipe", "mean_tension", "force", 0.0,

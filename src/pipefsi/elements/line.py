@@ -131,7 +131,7 @@ class FlowKernel(LineKernel):
     :class:`BendKernel` for a bend), but with flow the end stiffness is not
     symmetric; ``count`` is then
     meaningful at ``omega = 0`` only (the static stiffness is symmetric
-    there).  Without flow (``mean_velocity = 0``, a prestressed line) the
+    there; in a bend to ~1e-5 relative, docs/flow.md#bends).  Without flow (``mean_velocity = 0``, a prestressed line) the
     line is conservative and ``count`` holds at every real frequency of an
     undamped wall.
     """

@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from ..materials import Fluid, Material, Section
-from ..model import Model, Node, Pipe
+from ..model import Bend, Model, Node, Pipe
 
 __all__ = ["flow_line_model", "euler_flow_frequency", "galerkin_pinned_frequencies",
            "cantilever_model", "euler_cantilever_root", "cantilever_flutter_u", "cantilever_rows",
@@ -583,12 +583,22 @@ def poisson_free_section(section: Section = SECTION) -> Section:
 
 def arc_flow_model(V: float, angle: float = 0.5 * math.pi, radius: float = BEND_RADIUS,
                    section: Section = SECTION, fluid: Fluid = WATER) -> Model:
-    """An arc of ``angle`` [rad] about the origin in the x-y plane, two equal bends
-    A-C-B with mean velocity ``V`` [m/s], clamped and closed at A and B."""
+    """An arc about the origin in the x-y plane: two equal bends A-C-B, clamped and
+    closed at A and B.
+
+    Parameters
+    ----------
+    V : float
+        Mean velocity [m/s] in both bends (from A to B).
+    angle : float
+        Arc angle [rad] (below 2 pi; each bend takes half).
+    radius : float
+        [m].
+    section, fluid : Section, Fluid
+    """
     pos = [(radius * math.cos(a), radius * math.sin(a), 0.0) for a in (0.0, angle / 2, angle)]
     nodes = [Node("A", pos[0], fixed=CLAMPED, fluid="closed"), Node("C", pos[1]),
              Node("B", pos[2], fixed=CLAMPED, fluid="closed")]
-    from ..model import Bend
     els = [Bend("B1", "A", "C", section, center=(0.0, 0.0, 0.0), mean_velocity=V),
            Bend("B2", "C", "B", section, center=(0.0, 0.0, 0.0), mean_velocity=V)]
     return Model(fluid, nodes, els, name=f"arc of {math.degrees(angle):.0f} deg, V = {V:g} m/s")
@@ -597,9 +607,19 @@ def arc_flow_model(V: float, angle: float = 0.5 * math.pi, radius: float = BEND_
 def polygon_flow_model(V: float, n: int, angle: float = 0.5 * math.pi,
                        radius: float = BEND_RADIUS, section: Section = SECTION,
                        fluid: Fluid = WATER) -> Model:
-    """The arc of :func:`arc_flow_model` as ``n`` straight pipes (``n`` even; the
-    middle node ``C``), each with the effective tension ``rho_f Af V^2``: the
-    membrane steady state of the bend, in which no corner needs a support."""
+    """The arc of :func:`arc_flow_model` as ``n`` straight pipes, each with the
+    effective tension ``rho_f Af V^2``: the membrane steady state of the bend,
+    in which no corner needs a support.
+
+    Parameters
+    ----------
+    V : float
+        Mean velocity [m/s].
+    n : int
+        Pipes (even: the middle node is ``C``).
+    angle, radius, section, fluid
+        As :func:`arc_flow_model`.
+    """
     a = np.linspace(0.0, angle, n + 1)
     names = [f"N{i}" for i in range(n + 1)]
     names[n // 2] = "C"
@@ -634,7 +654,7 @@ def polygon_limit(V: float, section: Section = SECTION) -> np.ndarray:
 
 def bend_polygon_rows():
     """The quarter bend with flow against the limit of polygons of straight pipes with flow."""
-    Outcome, Row = _rows_types()
+    _, Row = _rows_types()
     rows = []
     data = {}
     for label, sec in (("nu = 0", poisson_free_section()), ("nu = 0.3", SECTION)):
