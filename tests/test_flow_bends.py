@@ -80,18 +80,29 @@ def test_bend_flow_matrix_reduces_to_the_bend_at_rest_and_to_the_tensioned_line(
 
 
 def test_momentum_flux_of_a_bend_follows_the_deformed_tangent():
-    """``J_x = beta (j omega ux + V (ux' + kappa uz))``: the global derivative of the
-    wall's displacement, with ``ux'`` from the bend's own field equations."""
+    """``J_x = beta (j omega ux + V e_x . d(u_global)/ds)``: the momentum flux follows
+    the derivative of the wall's displacement in the global frame.  The reference
+    differentiates the global displacement numerically along the arc (field
+    matrices of the bend, frames turning with ``ry_rotation``); it does not use
+    the code's ``ux' + kappa uz``."""
+    from pipefsi.elements.bend import ry_rotation
     props = line_properties(F.SECTION, F.WATER)
     kappa, w = 0.5, np.array([5.0 + 0.1j])
-    A = flow_system_matrix(props, V, w, curvature=kappa)
-    J = momentum_flux_rows(props, V, w, curvature=kappa)
+    kern = FlowKernel(props, V, curvature=kappa)
+    rng = np.random.default_rng(3)
+    S0 = rng.standard_normal(14) + 1j * rng.standard_normal(14)
+    h = 1e-3                                                 # m; the waves here are ~1 m long
+
+    def u_global(s):
+        S = S0 if s == 0.0 else kern.field_matrix(w, s)[0] @ S0
+        return ry_rotation(kappa * s) @ S[:3]
+    du = (-3.0 * u_global(0.0) + 4.0 * u_global(h) - u_global(2 * h)) / (2 * h)   # O(h^2)
     beta = F.WATER.density * F.SECTION.fluid_area * V
-    iu, iuz = BLOCKS["lateral_x"][0], BLOCKS["axial"][0]
-    ref = V * beta * A[0, iu]
-    ref[iu] += 1j * w[0] * beta
-    ref[iuz] += V * beta * kappa
-    assert np.allclose(J[0, 0], ref, rtol=1e-15, atol=0.0)
+    ref = beta * (1j * w[0] * S0[0] + V * du[0])
+    J = momentum_flux_rows(props, V, w, curvature=kappa)[0, 0] @ S0
+    # the one-sided difference is second order: measured 1.1e-5 at h = 1e-2 m, 1.1e-7 at
+    # 1e-3 m (then the rounding of the field matrices); leaving out kappa uz errs by 0.73
+    assert abs(J - ref) < 1e-5 * abs(ref)
 
 
 @pytest.mark.parametrize("section, tol_p", [(F.poisson_free_section(), 2e-6), (F.SECTION, 1e-4)],
