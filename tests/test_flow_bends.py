@@ -79,6 +79,34 @@ def test_bend_flow_matrix_reduces_to_the_bend_at_rest_and_to_the_tensioned_line(
         line_kernel(props, 0.5, V, 1.0)
 
 
+@pytest.mark.parametrize("lossy", [False, True], ids=["elastic", "lossy wall, viscous water"])
+def test_bend_flow_matrix_equals_the_balances_solved_one_by_one(lossy):
+    """``A(omega)`` of a bend with flow against tests/oracles/bend_flow.py, which
+    writes the balances of wall and liquid one at a time (with the steady wall
+    tension and a static pressure of 3 bar kept) and solves the 20 x 20 system.
+
+    Compared as ``D^-1 A D`` (the state scales of a 1 m piece, entries of order
+    ``|lambda|``) against its largest entry: the oracle's solve leaves rounding of
+    ~4e-16 there.  The Poisson-Bernoulli entries (P, Fx) and (P, ux) take part:
+    with the term's sign flipped the difference is ~3e-6."""
+    import dataclasses
+    from oracles.bend_flow import bend_flow_matrix
+    from pipefsi.elements.bend import state_scales
+    from pipefsi.elements.straight import womersley_density
+    from pipefsi.materials import Fluid
+    sec, fluid = F.SECTION, F.WATER
+    if lossy:
+        sec = dataclasses.replace(sec, material=dataclasses.replace(sec.material, loss_factor=0.02))
+        fluid = Fluid(density=1000.0, bulk_modulus=2.2e9, viscosity=1e-3)
+    props = line_properties(sec, fluid)
+    d = state_scales(props, 1.0)
+    for w in (2 * np.pi * 7.3 * (1 + 0.05j), 2 * np.pi * 131.0 * (1 - 0.2j), 0.9 + 3.1j):
+        rho_v = complex(womersley_density(props, np.array([w]))[0])
+        ref = bend_flow_matrix(props, V, w, 0.5, p0=3e5, rho_v=rho_v) * d[None, :] / d[:, None]
+        got = flow_system_matrix(props, V, np.array([w]), curvature=0.5)[0] * d[None, :] / d[:, None]
+        assert np.max(np.abs(got - ref)) < 1e-13 * np.max(np.abs(ref))
+
+
 def test_momentum_flux_of_a_bend_follows_the_deformed_tangent():
     """``J_x = beta (j omega ux + V e_x . d(u_global)/ds)``: the momentum flux follows
     the derivative of the wall's displacement in the global frame.  The reference
