@@ -385,3 +385,25 @@ def test_mean_inflows_flow_through_a_bend():
     m = loads(text)
     assert m.mean_velocity("B1") == pytest.approx(20.0, rel=1e-12)
     assert m.mean_velocity("B2") == pytest.approx(20.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_sweep_reissues_its_points_warnings_once(workers):
+    """Worker processes do not show warnings: the sweep issues each kind once in the
+    caller's process, naming the point, and counts the other points that gave it."""
+    from pipefsi.studies import sweep
+    m = _quarter(V, V, tension=0.0, fix_corner=("ux", "uy", "uz"))   # balanced: no warning
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sweep(m, {"nodes.B0.springs.ux": [1e4, 2e4, 3e4]}, analysis="frf",
+              frequencies=[0.5, 1.0, 2.0], excite="B0:fz", respond=["B0:uz"], workers=workers)
+    assert not [w for w in caught if issubclass(w.category, SteadyStateWarning)]
+    with pytest.warns(SteadyStateWarning):
+        free = _quarter(V, V)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sweep(free, {"elements.B.mean_velocity": [5.0, 10.0, 15.0]}, analysis="frf",
+              frequencies=[0.5, 1.0, 2.0], excite="B0:fz", respond=["B0:uz"], workers=workers)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, SteadyStateWarning)]
+    assert sum(m.startswith("sweep point elements.B.mean_velocity = ") for m in msgs) == 1
+    assert any("2 more points gave a SteadyStateWarning" in m for m in msgs)

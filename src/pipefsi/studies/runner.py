@@ -31,13 +31,15 @@ import json
 import math
 import os
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .._deprecation import renamed
-from ..errors import ModelError, OutputError, PipefsiError, SolverError
+from .. import errors
+from ..errors import ModelError, OutputError, PipefsiError, PipefsiWarning, SolverError
 from ..model import Model
 from .params import (SI_UNITS, current_value, grid_points, latin_hypercube_points, parse_values, path_unit_kind,
                      random_points)
@@ -98,8 +100,41 @@ def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping,
         ``status`` (``"done"`` or ``"failed"``), ``error`` and, for
         ``modes``: ``frequency`` [Hz], ``damping_ratio``, ``kind``, ``shape``
         (MAC vectors); for ``frf``: ``response`` (dict location -> complex
-        array).
+        array); ``warnings``: the pipefsi warnings the point raised, as
+        ``(category name, message)`` pairs (a worker process does not show
+        them; the sweep re-issues them in the caller's process).
     """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PipefsiWarning)
+        out = _evaluate(model, values, spec, variant)
+    seen = []
+    for w in caught:
+        if issubclass(w.category, PipefsiWarning):
+            item = (w.category.__name__, str(w.message))
+            if item not in seen:
+                seen.append(item)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    out["warnings"] = seen
+    return out
+
+
+def _reissue(result: dict, values: Mapping[str, float], shown: dict) -> dict:
+    """Issue a point's pipefsi warnings in this process (the first of each kind in
+    full, the later ones counted in ``shown``); returns the result without them."""
+    for cat, msg in result.pop("warnings", ()):
+        shown[cat] = shown.get(cat, 0) + 1
+        if shown[cat] == 1:
+            at = ", ".join(f"{k} = {v:g}" for k, v in values.items())
+            cls = getattr(errors, cat, PipefsiWarning)
+            cls = cls if isinstance(cls, type) and issubclass(cls, PipefsiWarning) else PipefsiWarning
+            warnings.warn(cls(f"sweep point {at}: {msg}"), stacklevel=2)
+    return result
+
+
+def _evaluate(model: Model, values: Mapping[str, float], spec: Mapping,
+              variant: Callable | None) -> dict:
+    """The work of :func:`evaluate_point`."""
     from ..analysis import (divergence_count, frequency_response, has_mean_flow, has_prestress,
                             natural_frequencies)
     try:
@@ -733,10 +768,12 @@ def _run_points(model, points, spec, variant, results, workers, scheduler, retri
     if progress:
         progress(total - len(todo), total)
     workers = os.cpu_count() or 1 if workers is None else int(workers)
+    shown: dict = {}
     try:
         if scheduler is None and (workers <= 1 or len(todo) <= 1):
             for i in todo:
-                results[i] = evaluate_point(model, points[i], spec, variant)
+                results[i] = _reissue(evaluate_point(model, points[i], spec, variant),
+                                      points[i], shown)
                 if progress:
                     progress(len(results), total)
                 checkpoint(results, total)
@@ -745,14 +782,19 @@ def _run_points(model, points, spec, variant, results, workers, scheduler, retri
             if not todo:
                 break
             lost = _run_round(model, points, spec, variant, results, todo, workers, scheduler,
-                              retries, progress, checkpoint, last=attempt == retries)
+                              retries, progress, checkpoint, last=attempt == retries, shown=shown)
             todo = lost
     finally:
         checkpoint(results, total, final=True)   # also on KeyboardInterrupt: what is done is kept
+        for cat, n in shown.items():
+            if n > 1:
+                warnings.warn(getattr(errors, cat, PipefsiWarning)(
+                    f"sweep: {n - 1} more points gave a {cat} (the first is shown above)"),
+                    stacklevel=2)
 
 
 def _run_round(model, points, spec, variant, results, todo, workers, scheduler, retries,
-               progress, checkpoint, last) -> list[int]:
+               progress, checkpoint, last, shown=None) -> list[int]:
     """One pass over ``todo`` on a pool; returns the points lost with a worker."""
     total = len(points)
     submit, completed, close = _executor(workers, scheduler, retries)
@@ -762,7 +804,7 @@ def _run_round(model, points, spec, variant, results, todo, workers, scheduler, 
         for fut in completed(list(futs)):
             i = futs[fut]
             try:
-                results[i] = fut.result()
+                results[i] = _reissue(fut.result(), points[i], {} if shown is None else shown)
             except Exception as exc:  # noqa: BLE001 - a worker died (evaluate_point never raises)
                 if scheduler is None and not last:
                     lost.append(i)                # a fresh pool tries it again
