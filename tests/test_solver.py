@@ -3,6 +3,8 @@ transfer-matrix product it must not rely on, identities of the forced response."
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -272,3 +274,29 @@ def test_internal_forces_and_moments_along_an_element(tube, oil):
         for q, val in expect.items():
             got = np.array([H[f"P@{x:g}:{q}"].values[0] for x in s])
             np.testing.assert_allclose(got, val, rtol=1e-7, atol=1e-7 * L)
+
+
+@pytest.mark.parametrize("example, element", [("system1.toml", "P1"), ("bend_with_flow.toml", "B1")])
+def test_a_response_next_to_an_element_end_is_the_end_value(example, element):
+    """A point 1e-12 to 1e-9 (relative) from an element's end was cut off as a sliver
+    piece whose stiffness (~1/h^3) lost every digit: garbage (1e105) or a
+    LinAlgError.  Such a point now comes from the end by a Taylor step: its
+    response differs from the end's by the step, ~1e-9 relative and less."""
+    m = pf.io.load(Path(__file__).resolve().parents[1] / "examples" / example)
+    L = m.length(element)
+    nodes = [nd.name for nd in m.nodes if not nd.fixed]
+    f = [0.7, 3.0]
+    qs = ("uy", "n", "fx", "p")
+    for s_end, sign in ((0.0, 1.0), (L, -1.0)):
+        locs = [f"{element}@{s_end + sign * rel * L!r}:{q}" for rel in (0.0, 1e-12, 1e-10, 1e-9)
+                for q in qs] + [f"{element}@{0.5 * L!r}:{q}" for q in qs]
+        H = pf.frequency_response(m, f, f"{nodes[0]}:fx", locs)
+        for q in qs:
+            ref = H[f"{element}@{s_end!r}:{q}"].values
+            # the field's size along the element (it may vanish at a fixed end)
+            scale = max(np.abs(ref).max(), np.abs(H[f"{element}@{0.5 * L!r}:{q}"].values).max())
+            for rel in (1e-12, 1e-10, 1e-9):
+                got = H[f"{element}@{s_end + sign * rel * L!r}:{q}"].values
+                # the fields vary on the scale of a wavelength >> 1e-9 L: the change
+                # over the step is ~1e-9 relative (1e-6 leaves room for a steep field)
+                assert np.all(np.abs(got - ref) <= 1e-6 * scale), (q, rel, got, ref)

@@ -25,11 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bend import BEND_END_BLOCKS, bend_field_matrices, bend_max_wavenumber
-from .flow import flow_field_matrices, flow_max_wavenumber, flow_stiffness, outlet_stiffness
+from .bend import BEND_END_BLOCKS, bend_field_matrices, bend_max_wavenumber, bend_system_matrix
+from .flow import (flow_field_matrices, flow_max_wavenumber, flow_stiffness, flow_system_matrix,
+                   outlet_stiffness)
 from .stiffness import block_nonzeros, block_segment_stiffness, segment_stiffness
 from .straight import (END_BLOCKS, LineProperties, bound_frequencies, end_stiffness_nonzeros,
-                       field_blocks, field_matrices, max_wavenumber)
+                       field_blocks, field_matrices, max_wavenumber, system_matrix)
 
 __all__ = ["LineKernel", "StraightKernel", "BendKernel", "FlowKernel", "line_kernel"]
 
@@ -68,6 +69,10 @@ class LineKernel:
         """Local field matrix ``(n, 14, 14)`` of one piece of length ``h`` [m]."""
         return self.field_matrices(omega, np.array([h]))[:, 0]
 
+    def system_matrix(self, omega: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        """``A(omega)`` of ``dS/ds = A S`` in the local frame, ``(n, 14, 14)``."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True, eq=False)
 class StraightKernel(LineKernel):
@@ -84,6 +89,9 @@ class StraightKernel(LineKernel):
 
     def field_matrices(self, omega, lengths):
         return field_matrices(self.props, omega, lengths)
+
+    def system_matrix(self, omega):
+        return system_matrix(self.props, np.atleast_1d(np.asarray(omega, dtype=complex)))
 
     def stiffness(self, omega, lengths, kmax, *, count=False, dense=True, logdet=True):
         if not dense:   # the compiled closed forms (the NumPy ones are their reference)
@@ -113,6 +121,10 @@ class BendKernel(LineKernel):
 
     def field_matrices(self, omega, lengths):
         return bend_field_matrices(self.props, self.curvature, omega, lengths)
+
+    def system_matrix(self, omega):
+        return bend_system_matrix(self.props, self.curvature,
+                                  np.atleast_1d(np.asarray(omega, dtype=complex)))
 
     def stiffness(self, omega, lengths, kmax, *, count=False, dense=True, logdet=True):
         res = segment_stiffness(self.field_matrices, omega, lengths, kmax, count=count)
@@ -157,6 +169,10 @@ class FlowKernel(LineKernel):
     def field_matrices(self, omega, lengths):
         return flow_field_matrices(self.props, self.mean_velocity, omega, lengths,
                                    tension=self.tension, curvature=self.curvature)
+
+    def system_matrix(self, omega):
+        return flow_system_matrix(self.props, self.mean_velocity, omega,
+                                  tension=self.tension, curvature=self.curvature)
 
     def stiffness(self, omega, lengths, kmax, *, count=False, dense=True, logdet=True):
         res = flow_stiffness(self.props, self.mean_velocity, omega, lengths, kmax, count=count,

@@ -1305,7 +1305,10 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
     an LU with partial pivoting: singular only at a clamped-end resonance
     of the whole segment (a sub-segment's resonance, where its own
     stiffness has a pole, does no harm).  Forces follow from the piece on
-    each point's left (on its right for the segment's start).
+    each point's left (on its right for the segment's start).  A point
+    within :data:`_NEAR_CUT` pieces of another cut or of an end is not cut
+    (a sliver piece's stiffness, ~1/h^3, loses every digit): its state is a
+    third-order Taylor step of ``S' = A S`` from the nearest cut.
 
     Parameters
     ----------
@@ -1334,9 +1337,7 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
         else system.kernel(element).max_wavenumber(wmax)
     h_max = MAX_PIECE_KL / max(kmax, 1e-300)
     eps = 1e-12 * max(length, 1e-300)
-    pts = np.unique(np.concatenate([[0.0, length], s]))
-    pts = pts[np.concatenate([[True], np.diff(pts) > eps])]
-    pts[-1] = length
+    pts = _cut_points(s, length, max(eps, _NEAR_CUT * h_max))
     cuts = [0.0]
     for a, b in zip(pts[:-1], pts[1:]):
         m = max(1, int(math.ceil((b - a) / h_max - 1e-9)))
@@ -1373,13 +1374,43 @@ def states_between(system: NodalSystem, element: str, omega: np.ndarray, q0: np.
         + np.einsum("njab,njb->nja", Kp[:, :, n7:, n7:], Q[:, 1:])
     G[:, 0] = -(np.einsum("nab,nb->na", Kp[:, 0, :n7, :n7], Q[:, 0])
                 + np.einsum("nab,nb->na", Kp[:, 0, :n7, n7:], Q[:, 1]))
-    idx = np.searchsorted(cuts, s - 0.5 * eps)
-    idx = np.clip(idx, 0, J)
-    qd = list(END_DISPLACEMENTS)
-    gd = list(END_FORCES)
-    out[:, :, qd] = Q[:, idx]
-    out[:, :, gd] = G[:, idx] * END_FORCE_SIGN
+    full = np.zeros((n, J + 1, N_STATE), dtype=complex)
+    full[:, :, list(END_DISPLACEMENTS)] = Q
+    full[:, :, list(END_FORCES)] = G * END_FORCE_SIGN
+    # each point from its nearest cut: the cut itself, or (a point closer than
+    # _NEAR_CUT h_max to it, not a cut of its own) a Taylor step of S' = A S
+    hi = np.clip(np.searchsorted(cuts, s), 0, J)
+    lo = np.clip(hi - 1, 0, J)
+    idx = np.where(np.abs(cuts[hi] - s) <= np.abs(s - cuts[lo]), hi, lo)
+    gap = s - cuts[idx]
+    out[:] = full[:, idx]
+    off = np.flatnonzero(np.abs(gap) > eps)
+    if off.size:
+        A = system.kernel(element).system_matrix(omega)                 # (n, 14, 14)
+        S = full[:, idx[off]]                                           # (n, m, 14)
+        step, term = S.copy(), S
+        for k in range(1, 4):   # |lambda gap| <= 3 _NEAR_CUT: the 4th term is below 1e-22
+            term = np.einsum("nij,nmj->nmi", A, term) * (gap[off] / k)[None, :, None]
+            step += term
+        out[:, off] = step
     return out
+
+
+#: a point closer than this to another cut (times the longest piece) is not a cut of
+#: its own: a sliver piece's stiffness (~1/h^3) loses every digit; its state comes
+#: from the nearest cut by a Taylor step of the field equations
+_NEAR_CUT = 1e-6
+
+
+def _cut_points(s: np.ndarray, length: float, near: float) -> np.ndarray:
+    """Sorted cut points of :func:`states_between`: 0, ``length`` and the points ``s``
+    that are more than ``near`` [m] from the cut before them and from ``length``."""
+    keep = [0.0]
+    for x in np.unique(s):
+        if x - keep[-1] > near and length - x > near:
+            keep.append(float(x))
+    keep.append(float(length))
+    return np.array(keep)
 
 
 def _cauchy_points(omega: np.ndarray, rel_radius: float):
