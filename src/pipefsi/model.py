@@ -983,6 +983,7 @@ class Model:
         held = {d for n in group for d in self._nodes[n].fixed} & {"ux", "uy", "uz"}
         if len(held) == 3:
             return                                      # the support takes the thrust
+        free = ", ".join(d for d in ("ux", "uy", "uz") if d not in held)
         ends = [(name, sign) for n in group for name, sign in self.ends(n)
                 if isinstance(self._elements[name], Pipe)]
         flowing = [name for name, _ in ends if isinstance(self._elements[name], Bend)
@@ -992,34 +993,36 @@ class Model:
         if len(ends) == 1:
             raise ModelError(
                 f"{where}: bend '{flowing[0]}' carries a mean flow out of the network here, "
-                f"and {', '.join(d for d in ('ux', 'uy', 'uz') if d not in held)} are free; the "
-                "jet's thrust would bend it in the steady state, which is not modelled "
-                "(docs/flow.md#bends): fix ux, uy and uz here, or end the line with a "
-                "straight pipe")
+                f"and {free} are free; the jet's thrust would bend it in the steady state, "
+                "which is not modelled (docs/flow.md#bends): fix ux, uy and uz here, or end "
+                "the line with a straight pipe")
+        pi0 = {name: self.steady_combined_force(name) for name, _ in ends}
         total = np.zeros(3)
         for name, sign in ends:
             s = 0.0 if sign > 0 else self.length(name)
             outward = sign * self.frame(name, s)[:, 2]   # into the element, away from the node
-            total += self.steady_combined_force(name) * outward
+            total += pi0[name] * outward
         for d in held:                                   # the support's share
             total["xyz".index(d[1])] = 0.0
-        thrust = max(abs(self._elements[n].mean_pressure) * self._elements[n].section.fluid_area
-                     + self.fluid.density * self._elements[n].section.fluid_area
-                     * self.mean_velocity(n) ** 2 for n in flowing)
+        thrust = 0.0
+        for n in flowing:
+            el = self._elements[n]
+            Af = el.section.fluid_area
+            thrust = max(thrust, abs(el.mean_pressure) * Af
+                         + self.fluid.density * Af * self.mean_velocity(n) ** 2)
         if np.linalg.norm(total) <= STEADY_BALANCE_TOL * thrust:
             return
-        fix = [f"mean_tension = {self._elements[n].mean_tension - self.steady_combined_force(n):.6g}"
-               f" N on '{n}'" for n, _ in ends if not isinstance(self._elements[n], Bend)
-               and self.steady_combined_force(n) != 0.0]
-        free = ", ".join(d for d in ("ux", "uy", "uz") if d not in held)
+        fix = [f"mean_tension = {self._elements[n].mean_tension - pi0[n]:.6g} N on '{n}'"
+               for n, _ in ends if not isinstance(self._elements[n], Bend) and pi0[n] != 0.0]
+        many = len(flowing) > 1
         warnings.warn(SteadyStateWarning(
-            f"{where}: bend{'s' if len(flowing) > 1 else ''} {', '.join(repr(n) for n in flowing)} "
-            f"{'are' if len(flowing) > 1 else 'is'} modelled about the membrane steady state (wall tension p Af + rho_f Af V^2), but "
-            "the steady combined forces T_wall - p Af - rho_f Af V^2 of the lines here leave "
-            f"{np.linalg.norm(total):.4g} N unbalanced along the free {free} "
-            "(docs/flow.md#bends); fix these translations here, or give the straight lines "
-            "here the effective tension rho_f Af V^2" + (f" ({', '.join(fix)})" if fix else "")),
-            stacklevel=4)
+            f"{where}: bend{'s' if many else ''} {', '.join(repr(n) for n in flowing)} "
+            f"{'are' if many else 'is'} modelled about the membrane steady state (wall "
+            "tension p Af + rho_f Af V^2), but the steady combined forces T_wall - p Af - "
+            f"rho_f Af V^2 of the lines here leave {np.linalg.norm(total):.4g} N unbalanced "
+            f"along the free {free} (docs/flow.md#bends); fix these translations here, or "
+            "give the straight lines here the effective tension rho_f Af V^2"
+            + (f" ({', '.join(fix)})" if fix else "")), stacklevel=4)
 
     def _validate_flow_end(self, nd: "Node", el, velocity: float | None = None) -> None:
         """An inlet of an element with flow must hold its translations (docs/flow.md#ends).

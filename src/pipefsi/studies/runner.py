@@ -119,6 +119,12 @@ def evaluate_point(model: Model, values: Mapping[str, float], spec: Mapping,
     return out
 
 
+def _warning_class(name: str) -> type:
+    """The pipefsi warning class called ``name`` (:class:`PipefsiWarning` if none is)."""
+    cls = getattr(errors, name, PipefsiWarning)
+    return cls if isinstance(cls, type) and issubclass(cls, PipefsiWarning) else PipefsiWarning
+
+
 def _reissue(result: dict, values: Mapping[str, float], shown: dict) -> dict:
     """Issue a point's pipefsi warnings in this process (the first of each kind in
     full, the later ones counted in ``shown``); returns the result without them."""
@@ -126,9 +132,7 @@ def _reissue(result: dict, values: Mapping[str, float], shown: dict) -> dict:
         shown[cat] = shown.get(cat, 0) + 1
         if shown[cat] == 1:
             at = ", ".join(f"{k} = {v:g}" for k, v in values.items())
-            cls = getattr(errors, cat, PipefsiWarning)
-            cls = cls if isinstance(cls, type) and issubclass(cls, PipefsiWarning) else PipefsiWarning
-            warnings.warn(cls(f"sweep point {at}: {msg}"), stacklevel=2)
+            warnings.warn(_warning_class(cat)(f"sweep point {at}: {msg}"), stacklevel=2)
     return result
 
 
@@ -788,13 +792,13 @@ def _run_points(model, points, spec, variant, results, workers, scheduler, retri
         checkpoint(results, total, final=True)   # also on KeyboardInterrupt: what is done is kept
         for cat, n in shown.items():
             if n > 1:
-                warnings.warn(getattr(errors, cat, PipefsiWarning)(
+                warnings.warn(_warning_class(cat)(
                     f"sweep: {n - 1} more points gave a {cat} (the first is shown above)"),
                     stacklevel=2)
 
 
 def _run_round(model, points, spec, variant, results, todo, workers, scheduler, retries,
-               progress, checkpoint, last, shown=None) -> list[int]:
+               progress, checkpoint, last, shown) -> list[int]:
     """One pass over ``todo`` on a pool; returns the points lost with a worker."""
     total = len(points)
     submit, completed, close = _executor(workers, scheduler, retries)
@@ -804,7 +808,7 @@ def _run_round(model, points, spec, variant, results, todo, workers, scheduler, 
         for fut in completed(list(futs)):
             i = futs[fut]
             try:
-                results[i] = _reissue(fut.result(), points[i], {} if shown is None else shown)
+                results[i] = _reissue(fut.result(), points[i], shown)
             except Exception as exc:  # noqa: BLE001 - a worker died (evaluate_point never raises)
                 if scheduler is None and not last:
                     lost.append(i)                # a fresh pool tries it again
