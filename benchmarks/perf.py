@@ -612,40 +612,56 @@ class Bench:
         return frf_rows, mode_rows
 
     def paired(self) -> dict:
-        """Loops against trees at each of :data:`LOOP_SIZES`: the two forced
-        responses (1000 frequencies) back to back in alternating rounds, the
-        ratio taken within each round (the machine's drift over minutes
-        cancels in it), with the factor's multiply-adds of each and a
-        general sparse LU's ratio on the same matrices."""
+        """Loops against trees at each of :data:`LOOP_SIZES` (``--quick``: the
+        middle one): in each of the alternating rounds, the tree's forced
+        response, the loops' (1000 frequencies each) and the tree's assembly
+        and factor alone (:func:`factor_time`), so that the ratios below are
+        taken within a round (the machine's drift over minutes cancels in
+        it).  Per round: the loops / tree time per element-frequency, and the
+        cost of the loops' extra factor multiply-adds against the tree's
+        (:func:`extra_work_cost`).  With the factors' multiply-adds and
+        SuperLU's ratio on the same matrices."""
         R = self.ref("loops against trees")
         n = 1000
         rows = []
         for size in ((100,) if self.quick else LOOP_SIZES):
-            cases = (f"tree:{size}", f"loops:{size}")
-            times = {c: [] for c in cases}
-            for _ in range(LOOP_ROUNDS[size]):
-                for case in cases:
-                    r = run_job(dict(kind="frf", case=case, nfreq=n, repeat=1), ROOT)
-                    times[case].append(r["time"] / (r["elements"] * n))
-            t_tree, t_loops = (np.array(times[c]) for c in cases)
-            ratio = t_loops / t_tree
-            models_ = [cached_case(c, ROOT)[0] for c in cases]
-            row = dict(size=size, elements=[len(m.elements) for m in models_],
-                       loop_elements=sum(e.name.startswith("L") for e in models_[1].elements),
-                       tree=float(t_tree.min()), loops=float(t_loops.min()),
-                       median=float(np.median(ratio)),
-                       q1=float(np.percentile(ratio, 25)), q3=float(np.percentile(ratio, 75)),
-                       best=float(t_loops.min() / t_tree.min()), rounds=len(ratio),
-                       work_tree=factor_work(cases[0]), work_loops=factor_work(cases[1]),
-                       superlu=superlu_ratio(cases))
-            rows.append(row)
-            self.log(f"  loops / tree, ~{size} el. ({row['rounds']} alternating rounds, {n} f): "
-                     f"{row['loops'] * 1e6:.3g} / {row['tree'] * 1e6:.3g} µs per "
-                     f"element-frequency (best); paired ratio median {row['median']:.3f} "
-                     f"(IQR {row['q1']:.3f}–{row['q3']:.3f}); factor work "
-                     f"{row['work_loops']:.0f} / {row['work_tree']:.0f} = "
-                     f"{row['work_loops'] / row['work_tree']:.2f}; SuperLU {row['superlu']:.2f}")
+            try:
+                rows.append(self._paired_size(size, n))
+            except Exception as exc:  # noqa: BLE001 -- reported; the other sizes still run
+                self.failures.append(f"loops against trees, ~{size} el.: "
+                                     f"{type(exc).__name__}: {exc}")
         return dict(rows=rows, nfreq=n, ref=R)
+
+    def _paired_size(self, size: int, n: int) -> dict:
+        cases = (f"tree:{size}", f"loops:{size}")
+        work = {c: factor_work(c) for c in cases}
+        times = {c: [] for c in cases + ("factor",)}
+        for _ in range(LOOP_ROUNDS[size]):
+            for case in cases:
+                r = run_job(dict(kind="frf", case=case, nfreq=n, repeat=1), ROOT)
+                times[case].append(r["time"] / (r["elements"] * n))
+            times["factor"].append(factor_time(cases[0], n))
+        t_tree, t_loops, t_fac = (np.array(times[c]) for c in cases + ("factor",))
+        ratio = t_loops / t_tree
+        cost = extra_work_cost(t_tree, t_loops, t_fac, work[cases[0]], work[cases[1]])
+        models_ = [cached_case(c, ROOT)[0] for c in cases]
+        q = lambda a: [float(x) for x in np.percentile(a, [25, 50, 75])]      # noqa: E731
+        row = dict(size=size, elements=[len(m.elements) for m in models_],
+                   loop_elements=sum(e.name.startswith("L") for e in models_[1].elements),
+                   tree=float(t_tree.min()), loops=float(t_loops.min()),
+                   factor=float(np.median(t_fac)), ratio=q(ratio), cost=q(cost),
+                   best=float(t_loops.min() / t_tree.min()), rounds=len(ratio),
+                   work_tree=work[cases[0]], work_loops=work[cases[1]],
+                   superlu=superlu_ratio(cases))
+        self.log(f"  loops / tree, ~{size} el. ({row['rounds']} alternating rounds, {n} f): "
+                 f"{row['loops'] * 1e6:.3g} / {row['tree'] * 1e6:.3g} µs per "
+                 f"element-frequency (best); ratio median {row['ratio'][1]:.3f} "
+                 f"(IQR {row['ratio'][0]:.3f}–{row['ratio'][2]:.3f}); factor work "
+                 f"{work[cases[1]]:.0f} / {work[cases[0]]:.0f}; tree's assembly and factor "
+                 f"{row['factor'] * 1e6:.3g} µs; cost of the extra work against the tree's "
+                 f"{row['cost'][1]:.2f} (IQR {row['cost'][0]:.2f}–{row['cost'][2]:.2f}); "
+                 f"SuperLU {row['superlu']:.2f}")
+        return row
 
     def naive(self, new_frf):
         import naive
@@ -824,12 +840,60 @@ def factor_work(case: str) -> float:
     return float((c * (c + 1) // 2).sum()) / len(model.elements)
 
 
+def factor_time(case: str, n: int) -> float:
+    """Seconds per element-frequency of the forced response's assembly and
+    ``L D L^T`` of ``K`` alone (``solve_chunk`` with no right-hand side: no
+    substitution, no residual), at ``n`` frequencies over 1–1000 Hz with as
+    many lanes as the forced response takes; the source values are
+    computed before the clock starts."""
+    from pipefsi.solve.kernel import LDLWorkspace, solve_chunk
+    from pipefsi.solve.nodal import NodalSystem
+    model = cached_case(case, ROOT)[0]
+    s = NodalSystem(model, 2 * np.pi * F_MAX, stations="ends")
+    plan = s.elimination_plan
+    vals = s.source_values(2 * np.pi * np.linspace(F_MIN, F_MAX, n).astype(complex))
+    none = np.zeros((n, s.size, 0), dtype=complex)
+    work, one = LDLWorkspace(plan, vals.shape[1], 0), LDLWorkspace(plan, vals.shape[1], 1)
+    try:
+        if work.lanes != one.lanes:
+            raise RuntimeError(f"{case}: {work.lanes} lanes without a right-hand side, "
+                               f"{one.lanes} with one")
+        solve_chunk(plan, vals[:32], none[:32], workspace=work)
+        t0 = time.perf_counter()
+        solve_chunk(plan, vals, none, workspace=work)
+        return (time.perf_counter() - t0) / (len(model.elements) * n)
+    finally:
+        work.release()
+        one.release()
+
+
+#: largest cost of the loops' extra factor work against the tree's rate
+#: (:func:`extra_work_cost`) for the target "loops as fast as trees": the
+#: fill also lengthens ``L`` (by 19 % at ~100 elements), whose forward and
+#: back substitutions the factor's count leaves out, and the difference of
+#: two times is noisier than either
+EXTRA_COST_LIMIT = 1.15
+
+
+def extra_work_cost(t_tree, t_loops, t_factor, w_tree: float, w_loops: float):
+    """Cost of the loops' extra arithmetic against the tree's, per round:
+    ``((t_loops - t_tree) / (w_loops - w_tree)) / (t_factor / w_tree)``, the
+    loops' extra time per element-frequency per extra multiply-add of their
+    factor, over the tree's assembly-and-factor time per multiply-add (1:
+    the loops pay for their fill-in exactly what the tree pays for its
+    factor, and nothing else).  Times [s per element-frequency], arrays of
+    the rounds; works [multiply-adds per element-frequency]."""
+    rate = np.asarray(t_factor) / w_tree
+    return (np.asarray(t_loops) - np.asarray(t_tree)) / (w_loops - w_tree) / rate
+
+
 def superlu_ratio(cases, rounds: int = 5) -> float:
     """Time per element-frequency of a general sparse direct solver,
     ``cases[1]`` over ``cases[0]``: ``scipy.sparse.linalg.splu`` (COLAMD
     order) and one solve of ``K(omega)`` at :data:`SUPERLU_FREQS`
-    frequencies, the median of ``rounds`` alternating ratios (what a
-    well-kept general solver's loops pay for their fill-in)."""
+    frequencies, the median of ``rounds`` alternating ratios: what a
+    well-kept general solver pays for the loops, with its own order and
+    fill-in."""
     import scipy.sparse.linalg as spl
 
     from pipefsi.solve.nodal import NodalSystem
@@ -951,37 +1015,50 @@ class Report:
 
     def loops_section(self) -> str:
         """Sec. 3's table of loops against trees (from :meth:`Bench.paired`)."""
-        rows = (self.paired or {}).get("rows") or []
+        rows = [r for r in ((self.paired or {}).get("rows") or []) if "cost" in r]
         if not rows:
             return "\n### Loops against trees\n\nNot measured (failed).\n"
         L = ["\n### Loops against trees\n",
              "The benchmark's networks (`benchmarks/models.py`, `network`): a 3-D main line "
              "with a side branch of two pipes at every fifth node; *with loops*, every third "
-             "branch is joined to the one before by a pipe. Both take the same path (one "
-             "node system, one sparse `L D Lᵀ` per frequency). Each round solves the tree "
-             f"and then the network with loops ({self.paired['nfreq']} frequencies each); "
-             "*ratio* = loops / tree in µs per element-frequency within a round, its median "
-             "and interquartile range over the rounds (the machine's drift over minutes "
-             "cancels in a round); *best* = the ratio of the two sides' best rounds. "
-             "*Factor work* = complex multiply-adds of the factor per element-frequency "
-             "(Σ c(c+1)/2 over the columns of `L`). A factor of a network with cycles "
-             "costs more than a tree's, in any order: a tree eliminated from its leaves "
-             "joins no new pair of nodes, but the first node of a cycle to go leaves its two "
-             "neighbours on the cycle joined (fill-in), and so on round the cycle (the order "
-             "used is the cheaper of the block order and reverse Cuthill–McKee). "
-             "*SuperLU* = the same ratio for `scipy.sparse.linalg.splu` (COLAMD) and one solve "
-             f"of the same `K(ω)` at {SUPERLU_FREQS} frequencies, a general sparse direct "
-             "solver's price for the same fill-in.\n",
+             "branch is joined to the one before by a pipe, which closes a loop of eight nodes. "
+             "Both take the same path (one node system, one sparse `L D Lᵀ` per frequency). "
+             f"Each round solves the tree and then the network with loops ({self.paired['nfreq']}"
+             " frequencies each), and times the tree's assembly and factor alone "
+             "(`solve_chunk` with no right-hand side); the ratios are taken within a round (the "
+             "machine's drift over minutes cancels in it), their median and interquartile "
+             "range over the rounds are given. *Ratio* = loops / tree in µs per "
+             "element-frequency; *best* = the ratio of the two sides' best rounds. *Factor "
+             "work* = complex multiply-adds of the factor per element-frequency (Σ c(c+1)/2 "
+             "over the columns of `L`). *Cost of the extra work* = the loops' extra µs per "
+             "element-frequency per extra multiply-add, over the tree's assembly-and-factor µs "
+             "per multiply-add: 1 when the loops pay for their extra arithmetic at the tree's "
+             "rate and for nothing else.\n",
+             "Why the loops need extra arithmetic at all: a graph has an elimination order "
+             "without fill-in only if it is chordal. A tree is (eliminated from its leaves, "
+             "each node has one neighbour left); a loop of four or more nodes without a chord "
+             "is not: in any order, the first of its nodes to go has its two neighbours on the "
+             "loop still there, and they end up joined (fill-in). At the level of single unknowns (blocks of 2 to 10 "
+             "per node, coupled sparsely) the trees' patterns fill in too; the loops' pattern "
+             "contains the tree's, so in any one order the loops' factor contains the tree's. "
+             "The order used is the cheaper of the block order and reverse Cuthill–McKee. "
+             f"*SuperLU* = the time ratio of `scipy.sparse.linalg.splu` (COLAMD) and one solve "
+             f"of the same `K(ω)` at {SUPERLU_FREQS} frequencies: what a general sparse direct "
+             "solver pays for the loops, with its own order and fill.\n",
              "| size | elements (tree, loops) | pipes closing loops | µs per element-frequency, "
-             "tree / loops (best) | ratio: median (IQR) | best | rounds | factor work, tree / "
-             "loops | work ratio | SuperLU ratio |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "tree / loops (best) | ratio: median (IQR) | best | factor work, tree / loops "
+             "(ratio) | tree's assembly and factor [µs] | cost of the extra work: median (IQR) "
+             "| rounds | SuperLU ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
+            a, c = r["ratio"], r["cost"]
             L.append(f"| ~{r['size']} | {r['elements'][0]}, {r['elements'][1]} | "
                      f"{r['loop_elements']} | {r['tree'] * 1e6:.3g} / {r['loops'] * 1e6:.3g} | "
-                     f"{r['median']:.3f} ({r['q1']:.3f}–{r['q3']:.3f}) | {r['best']:.3f} | "
-                     f"{r['rounds']} | {r['work_tree']:.0f} / {r['work_loops']:.0f} | "
-                     f"{r['work_loops'] / r['work_tree']:.2f} | {r['superlu']:.2f} |")
+                     f"{a[1]:.3f} ({a[0]:.3f}–{a[2]:.3f}) | {r['best']:.3f} | "
+                     f"{r['work_tree']:.0f} / {r['work_loops']:.0f} "
+                     f"({r['work_loops'] / r['work_tree']:.2f}) | {r['factor'] * 1e6:.3g} | "
+                     f"{c[1]:.2f} ({c[0]:.2f}–{c[2]:.2f}) | {r['rounds']} | "
+                     f"{r['superlu']:.2f} |")
         return "\n".join(L) + "\n"
 
     def linearity(self):
@@ -1070,31 +1147,37 @@ class Report:
                 f"{a * 1e6:.3g} µs per element-frequency"
                 + (f"; marginal (set-up excluded): previous {mb * 1e6:.3g} µs, now "
                    f"{ma * 1e6:.3g} µs, {mb / ma:.2g}×" if ma and mb and ma > 0 else ""))
-        # loops as fast as trees, per unit of the factor's work (sec. 3, loops against trees)
+        # loops as fast as trees per unit of arithmetic (sec. 3, loops against trees)
         rows = (self.paired or {}).get("rows") or []
-        mid = next((r for r in rows if r["size"] == 100), None)
-        if mid:
+        mid = next((r for r in rows if r["size"] == 100 and "cost" in r), None)
+        name = ("loops as fast as trees per unit of arithmetic (the loops' extra µs per "
+                "element-frequency per extra multiply-add of their factor, against the tree's "
+                "assembly-and-factor µs per multiply-add, ~100 el.)")
+        if mid is None:
+            add(name, f"≤ {EXTRA_COST_LIMIT:g}", math.nan, "", False,
+                note="NOT MEASURED (the section failed or is missing): not met")
+        else:
             why = self.loaded(self.paired.get("ref"))
-            work = mid["work_loops"] / mid["work_tree"]
-            every = all(r["median"] <= r["work_loops"] / r["work_tree"] for r in rows)
-            sizes = ", ".join(f"{r['median']:.2f} against {r['work_loops'] / r['work_tree']:.2f}"
-                              f" (~{r['size']} el.)" for r in rows)
-            within = [r["size"] for r in rows if r["median"] <= 1.25]
-            add("loops as fast as trees per unit of factor work (µs per element-frequency, "
-                "loops / tree, against the ratio of their factors' multiply-adds, ~100 el.)",
-                f"≤ {work:.2f} (the work ratio)", mid["median"], "", bool(every) and not why,
-                note=why + "equal times per element-frequency are out of reach of any direct "
-                     "elimination, whose factor of a network with cycles needs more operations "
-                     "than a tree's (sec. 3, loops against trees); the loops pay no more than "
-                     "those: "
-                     f"loops {mid['loops'] * 1e6:.3g} µs, tree {mid['tree'] * 1e6:.3g} µs "
-                     f"(best); the median of {mid['rounds']} alternating rounds of "
-                     f"{self.paired['nfreq']} frequencies (IQR {mid['q1']:.2f}–{mid['q3']:.2f}); "
-                     f"multiply-adds per element-frequency: loops {mid['work_loops']:.0f}, tree "
-                     f"{mid['work_tree']:.0f}, the fill-in of the loops (sec. 3); met only if at "
-                     f"every size: {sizes}. Per element-frequency alone, within 25 % at "
-                     + (", ".join(f"~{x}" for x in within) or "no size") + " el.; SuperLU on "
-                     "the same matrices: " + ", ".join(f"{r['superlu']:.2f}" for r in rows))
+            every = all(r["cost"][1] <= EXTRA_COST_LIMIT for r in rows)
+            at = ", ".join(f"{r['cost'][1]:.2f} (~{r['size']} el.)" for r in rows)
+            ratios = ", ".join(f"{r['ratio'][1]:.2f} against {r['work_loops'] / r['work_tree']:.2f}"
+                               f" (~{r['size']} el.)" for r in rows)
+            within = [f"~{r['size']}" for r in rows if r["ratio"][1] <= 1.25]
+            beyond = [f"~{r['size']}" for r in rows if r["ratio"][1] > 1.25]
+            add(name, f"≤ {EXTRA_COST_LIMIT:g}", mid["cost"][1], "", bool(every) and not why,
+                note=why + "equal times per element-frequency are out of reach of a direct "
+                     "elimination, whose factor of these networks with loops needs more "
+                     "operations than the trees' (sec. 3, loops against trees); so the target "
+                     "is that the loops pay for that arithmetic at the tree's rate and for "
+                     f"nothing else (1 = exactly; met only if ≤ {EXTRA_COST_LIMIT:g} at every "
+                     f"size): {at}; the median of {mid['rounds']} alternating rounds (IQR "
+                     f"{mid['cost'][0]:.2f}–{mid['cost'][2]:.2f} at ~100 el.). Time per "
+                     f"element-frequency, loops / tree, against the ratio of the factors' "
+                     f"multiply-adds: {ratios}; within 25 % at "
+                     + (", ".join(within) or "none of the sizes")
+                     + (f", not at {', '.join(beyond)} el." if beyond else " el.")
+                     + " SuperLU's ratio on the same matrices: "
+                     + ", ".join(f"{r['superlu']:.2f}" for r in rows))
         lin = self.linearity()
         if len(lin) >= 2:
             m = [x["marginal"] for x in lin]
