@@ -615,7 +615,7 @@ class Bench:
         """Loops against trees at each of :data:`LOOP_SIZES` (``--quick``: the
         middle one): in each of the alternating rounds, the tree's forced
         response, the loops' (1000 frequencies each) and the tree's assembly
-        and factor alone (:func:`factor_time`), so that the ratios below are
+        and factor alone (:class:`FactorClock`), so that the ratios below are
         taken within a round (the machine's drift over minutes cancels in
         it).  Per round: the loops / tree time per element-frequency, and the
         cost of the loops' extra factor multiply-adds against the tree's
@@ -636,11 +636,15 @@ class Bench:
         cases = (f"tree:{size}", f"loops:{size}")
         work = {c: factor_work(c) for c in cases}
         times = {c: [] for c in cases + ("factor",)}
-        for _ in range(LOOP_ROUNDS[size]):
-            for case in cases:
-                r = run_job(dict(kind="frf", case=case, nfreq=n, repeat=1), ROOT)
-                times[case].append(r["time"] / (r["elements"] * n))
-            times["factor"].append(factor_time(cases[0], n))
+        factor = FactorClock(cases[0], n)
+        try:
+            for _ in range(LOOP_ROUNDS[size]):
+                for case in cases:
+                    r = run_job(dict(kind="frf", case=case, nfreq=n, repeat=1), ROOT)
+                    times[case].append(r["time"] / (r["elements"] * n))
+                times["factor"].append(factor())
+        finally:
+            factor.close()
         t_tree, t_loops, t_fac = (np.array(times[c]) for c in cases + ("factor",))
         ratio = t_loops / t_tree
         cost = extra_work_cost(t_tree, t_loops, t_fac, work[cases[0]], work[cases[1]])
@@ -828,43 +832,57 @@ class Bench:
         return out
 
 
+def case_system(case: str):
+    """The node system of a benchmark model as the forced response builds it
+    (end stations, pieces sized for 1 kHz), made once per case."""
+    if case not in _SYSTEMS:
+        from pipefsi.solve.nodal import NodalSystem
+        _SYSTEMS[case] = NodalSystem(cached_case(case, ROOT)[0], 2 * np.pi * F_MAX,
+                                     stations="ends")
+    return _SYSTEMS[case]
+
+
+_SYSTEMS: dict = {}
+
+
 def factor_work(case: str) -> float:
     """Complex multiply-adds of the forced response's ``L D L^T`` per element
     and frequency (``sum c (c + 1) / 2`` over the columns of ``L``, ``c``
     the column's entries below the diagonal): the work of the factor,
     independent of the machine (a loop's fill-in shows here)."""
-    from pipefsi.solve.nodal import NodalSystem
-    model = cached_case(case, ROOT)[0]
-    ldl = NodalSystem(model, 2 * np.pi * F_MAX, stations="ends").elimination_plan.ldl
-    c = np.diff(ldl.Lp)
-    return float((c * (c + 1) // 2).sum()) / len(model.elements)
+    c = np.diff(case_system(case).elimination_plan.ldl.Lp)
+    return float((c * (c + 1) // 2).sum()) / len(cached_case(case, ROOT)[0].elements)
 
 
-def factor_time(case: str, n: int) -> float:
-    """Seconds per element-frequency of the forced response's assembly and
-    ``L D L^T`` of ``K`` alone (``solve_chunk`` with no right-hand side: no
-    substitution, no residual), at ``n`` frequencies over 1–1000 Hz with as
-    many lanes as the forced response takes; the source values are
-    computed before the clock starts."""
-    from pipefsi.solve.kernel import LDLWorkspace, solve_chunk
-    from pipefsi.solve.nodal import NodalSystem
-    model = cached_case(case, ROOT)[0]
-    s = NodalSystem(model, 2 * np.pi * F_MAX, stations="ends")
-    plan = s.elimination_plan
-    vals = s.source_values(2 * np.pi * np.linspace(F_MIN, F_MAX, n).astype(complex))
-    none = np.zeros((n, s.size, 0), dtype=complex)
-    work, one = LDLWorkspace(plan, vals.shape[1], 0), LDLWorkspace(plan, vals.shape[1], 1)
-    try:
-        if work.lanes != one.lanes:
-            raise RuntimeError(f"{case}: {work.lanes} lanes without a right-hand side, "
-                               f"{one.lanes} with one")
-        solve_chunk(plan, vals[:32], none[:32], workspace=work)
+class FactorClock:
+    """Times the forced response's assembly and ``L D L^T`` of ``K`` alone
+    (``solve_chunk`` with no right-hand side: no substitution, no residual)
+    at ``n`` frequencies over 1–1000 Hz, with as many lanes as the forced
+    response takes.  The source values and the work arrays are made once,
+    here; each call times one pass [s per element-frequency].  Call
+    :meth:`close` to give the work arrays back."""
+
+    def __init__(self, case: str, n: int):
+        from pipefsi.solve.kernel import LDLWorkspace, ldl_lanes, solve_chunk
+        s = case_system(case)
+        self._solve, self._plan = solve_chunk, s.elimination_plan
+        self._vals = s.source_values(2 * np.pi * np.linspace(F_MIN, F_MAX, n).astype(complex))
+        self._none = np.zeros((n, s.size, 0), dtype=complex)
+        self._per = len(cached_case(case, ROOT)[0].elements) * n
+        self._work = LDLWorkspace(self._plan, self._vals.shape[1], 0)
+        if self._work.lanes != ldl_lanes(self._plan, self._vals.shape[1], 1):
+            self.close()
+            raise RuntimeError(f"{case}: the factor alone takes other lanes than the "
+                               "forced response")
+        self._solve(self._plan, self._vals[:32], self._none[:32], workspace=self._work)
+
+    def __call__(self) -> float:
         t0 = time.perf_counter()
-        solve_chunk(plan, vals, none, workspace=work)
-        return (time.perf_counter() - t0) / (len(model.elements) * n)
-    finally:
-        work.release()
-        one.release()
+        self._solve(self._plan, self._vals, self._none, workspace=self._work)
+        return (time.perf_counter() - t0) / self._per
+
+    def close(self) -> None:
+        self._work.release()
 
 
 #: largest cost of the loops' extra factor work against the tree's rate
@@ -895,14 +913,9 @@ def superlu_ratio(cases, rounds: int = 5) -> float:
     well-kept general solver pays for the loops, with its own order and
     fill-in."""
     import scipy.sparse.linalg as spl
-
-    from pipefsi.solve.nodal import NodalSystem
-    mats = []
-    for case in cases:
-        model = cached_case(case, ROOT)[0]
-        s = NodalSystem(model, 2 * np.pi * F_MAX, stations="ends")
-        mats.append(([s.matrix(2 * np.pi * f).tocsc()
-                      for f in np.linspace(F_MIN, F_MAX, SUPERLU_FREQS)], len(model.elements)))
+    mats = [([case_system(case).matrix(2 * np.pi * f).tocsc()
+              for f in np.linspace(F_MIN, F_MAX, SUPERLU_FREQS)],
+             len(cached_case(case, ROOT)[0].elements)) for case in cases]
 
     def once(ms, ne):
         b = np.ones(ms[0].shape[0], dtype=complex)
